@@ -1,0 +1,1 @@
+"""The compiled core: plain numba functions on floats and arrays (poliastro style)."""

@@ -1,0 +1,157 @@
+"""Baseline force laws of the semi-empirical penetrator model, as plain jitted functions.
+
+Each function is one term of ``shared/MODEL.md`` (after Feldmann et al., section 2.1, who
+adapted Bendix's footpad-soil law via Witte et al.), on floats in SI units, so the kernel
+can inline it and a test can call it directly.  Sign convention: positive down; a soil
+force that is positive resists downward motion.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+FRICTION_BAND_MPS = 1e-3
+"""Half-width of the velocity band over which the Coulomb friction sign is made continuous
+[m/s] (MODEL.md).  It acts as a stiff damper, so the step check includes it."""
+
+
+@njit(cache=True)
+def bearing_stiffnesses(Cms, rho, g, area, E, nu, radius):
+    """Plastic, elastic and series stiffness of the soil bearing [N/m].
+
+    ``f_ms = Cms rho g A`` (plastic, grows with g: overburden), ``k_s = 2 E r / (1 - nu)``
+    (elastic; MODEL.md keeps the paper's ``1 - nu`` rather than Boussinesq's
+    ``1 - nu^2``), loaded in series: ``k_ser = f_ms k_s / (f_ms + k_s)``.
+    """
+    f_ms = Cms * rho * g * area
+    k_s = 2.0 * E * radius / (1.0 - nu)
+    k_ser = f_ms * k_s / (f_ms + k_s) if f_ms > 0.0 else 0.0
+    return f_ms, k_s, k_ser
+
+
+@njit(cache=True)
+def bearing_force(z, z_max, k_ser_z, f_env_zmax, k_s):
+    """Elastic-plastic, unidirectional bearing ``F_ms`` [N] (paper Table 2, algebraic form).
+
+    Parameters
+    ----------
+    z : nose depth now [m]
+    z_max : deepest depth reached so far [m] (history)
+    k_ser_z : loading stiffness at depth ``z`` [N/m]
+    f_env_zmax : envelope force at ``z_max``, ``k_ser(z_max) z_max`` [N]
+    k_s : elastic (unloading/reloading) stiffness [N/m]
+
+    Fresh soil (``z >= z_max``) loads along the plastic envelope ``k_ser z``; below the
+    deepest point the soil unloads and reloads along ``k_s``, and never pulls (clip at 0).
+    The force is a function of state and history, so it cannot drift.
+    """
+    if z >= z_max:
+        return k_ser_z * z
+    f = f_env_zmax - k_s * (z_max - z)
+    return f if f > 0.0 else 0.0
+
+
+@njit(cache=True)
+def drag_force(v, drag_b):
+    """Dispersion drag ``F_dd = Cd rho A v^2`` [N] while moving into the soil, else 0.
+
+    ``drag_b = Cd rho A`` [kg/m].  Acting only for ``v > 0`` is a MODEL.md choice: the
+    soil displaced ahead of the nose is not dragged back on rebound.
+    """
+    return drag_b * v * v if v > 0.0 else 0.0
+
+
+@njit(cache=True)
+def friction_force(z, v, fric_c, body_length):
+    """Shaft friction ``F_fr = mu K0 rho g (pi D) I(z) s(v)`` [N] (MODEL.md choice).
+
+    Coulomb friction against the geostatic lateral pressure ``K0 rho g zeta`` on the
+    embedded shaft; ``fric_c = mu K0 rho g pi D`` [N/m^2].  ``I(z) = z^2/2`` while the body
+    is partly embedded, ``L (z - L/2)`` once buried.  The sign is continuous over
+    ``|v| < 1e-3 m/s`` so the force is a continuous function of state.
+    """
+    if z <= body_length:
+        embedded = 0.5 * z * z
+    else:
+        embedded = body_length * (z - 0.5 * body_length)
+    s = v / FRICTION_BAND_MPS
+    if s > 1.0:
+        s = 1.0
+    elif s < -1.0:
+        s = -1.0
+    return fric_c * embedded * s
+
+
+@njit(cache=True)
+def limiter_force(c, c_max, k_ll, f_lim, stroke, k_stop, guard):
+    """Load limiter force on the payload ``F_LL`` [N] and its plastic crush ``delta`` [m].
+
+    Parameters
+    ----------
+    c : compression ``y - z`` now [m] (payload moving down relative to the primary)
+    c_max : largest compression so far [m] (history)
+    k_ll, f_lim, stroke, k_stop, guard : limiter stiffness [N/m], crush force [N],
+        usable stroke [m], hard-stop stiffness [N/m], guard gap [m]
+
+    Returns ``(F_LL, delta, bottomed)``.  Elastic up to ``f_lim``, then a plateau that
+    crushes permanently (paper Fig. 4b); once the stroke is used the force rises along the
+    hard stop ``k_stop`` (MODEL.md choice: 50 k_LL).  The guard stops the payload lifting
+    more than ``guard`` above its uncrushed seat; its force adds to the limiter's.
+    """
+    cm = c if c > c_max else c_max
+    c_el = f_lim / k_ll
+    delta = cm - c_el
+    if delta < 0.0:
+        delta = 0.0
+    elif delta > stroke:
+        delta = stroke
+    e = c - delta
+    bottomed = False
+    if e <= 0.0:
+        f = 0.0
+    elif k_ll * e <= f_lim:
+        f = k_ll * e
+    elif delta < stroke:
+        f = f_lim
+    else:
+        f = f_lim + k_stop * (e - c_el)
+        bottomed = True
+    if c < -guard:
+        f -= k_stop * (-guard - c)
+    return f, delta, bottomed
+
+
+@njit(cache=True)
+def hermite_peak(z0, v0, z1, v1, h):
+    """Largest value of the cubic Hermite interpolant through ``(z0, v0)``, ``(z1, v1)``.
+
+    Used in the step where ``v`` changes sign (``v0 > 0 >= v1``): taking ``z1`` instead
+    would carry an ``O(a dt^2)`` error and hide the method's third order (MODEL.md).
+    ``dz/dtheta = a theta^2 + b theta + c`` on ``theta in [0, 1]`` has exactly one root there.
+    """
+    a = 6.0 * (z0 - z1) + 3.0 * h * (v0 + v1)
+    b = 6.0 * (z1 - z0) - h * (4.0 * v0 + 2.0 * v1)
+    c = h * v0
+    # The root in [0, 1] of a theta^2 + b theta + c, in the cancellation-free form.
+    if abs(a) < 1e-300:
+        theta = -c / b
+    else:
+        disc = b * b - 4.0 * a * c
+        if disc < 0.0:
+            disc = 0.0
+        sq = math.sqrt(disc)
+        q = -0.5 * (b + sq) if b >= 0.0 else -0.5 * (b - sq)
+        r1 = q / a
+        r2 = c / q if q != 0.0 else r1
+        theta = r1 if 0.0 <= r1 <= 1.0 else r2
+    if theta < 0.0:
+        theta = 0.0
+    elif theta > 1.0:
+        theta = 1.0
+    t2 = theta * theta
+    t3 = t2 * theta
+    zp = ((2.0 * t3 - 3.0 * t2 + 1.0) * z0 + (t3 - 2.0 * t2 + theta) * h * v0
+          + (-2.0 * t3 + 3.0 * t2) * z1 + (t3 - t2) * h * v1)
+    return max(zp, z0, z1)

@@ -1,0 +1,92 @@
+"""Step-size check: refuse a step that cannot be stable, naming the term and a step that is.
+
+An explicit RK3 method such as Bogacki-Shampine is stable for an undamped oscillator while
+``omega dt <= sqrt(3)`` (its stability polynomial ``1 + z + z^2/2 + z^3/6`` has modulus 1 at
+``z = i sqrt(3)``) and for a damper while ``lambda dt <= 2.51`` (the real-axis bound).  Each
+stiff term of the model is checked against its bound, per impact row, before any compute.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from penrisk.core.forces import FRICTION_BAND_MPS
+from penrisk.core.layout import (
+    CD, CMS, DIAM, DT, E_SOIL, GRAV, HAS_LL, K0, K_LL, K_STOP, L_BODY, M_PL, M_PRIM, MU, NU,
+    RHO, V0,
+)
+
+OSCILLATOR_BOUND = float(np.sqrt(3.0))
+DAMPER_BOUND = 2.5127  # real root of 1 + z + z^2/2 + z^3/6 = -1
+SAFETY = 0.5  # the suggested step sits at half the stability limit
+
+
+class StepSizeError(ValueError):
+    """The step is too large for a term of the model to be integrated stably."""
+
+
+def stiffness_rates(rows: np.ndarray) -> dict[str, np.ndarray]:
+    """Per row, ``rate * dt`` for each stiff term, and the bound it must stay under.
+
+    Returns ``{term: (rate [1/s], bound [-])}``.  The friction band's rate grows with the
+    embedded length, so it is evaluated at an upper bound of the depth: with the bearing
+    loading along ``k_ser z`` and every other force dissipative, energy gives
+    ``k_ser z^2 / 2 <= KE0 + M g z``.
+    """
+    rigid = rows[:, HAS_LL] == 0.0
+    m_prim, m_pl = rows[:, M_PRIM], rows[:, M_PL]
+    m_tot = m_prim + m_pl
+    m_body = np.where(rigid, m_tot, m_prim)
+    m_red = m_prim * m_pl / m_tot
+    r = 0.5 * rows[:, DIAM]
+    area = np.pi * r * r
+    g = rows[:, GRAV]
+    f_ms = rows[:, CMS] * rows[:, RHO] * g * area
+    k_s = 2.0 * rows[:, E_SOIL] * r / (1.0 - rows[:, NU])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_ser = np.where(f_ms > 0, f_ms * k_s / (f_ms + k_s), 0.0)
+        ke0 = 0.5 * m_tot * rows[:, V0] ** 2
+        mg = m_tot * g
+        z_bound = np.where(k_ser > 0, (mg + np.sqrt(mg * mg + 2.0 * k_ser * ke0)) / k_ser,
+                           100.0 * rows[:, L_BODY])
+    L = rows[:, L_BODY]
+    embedded = np.where(z_bound <= L, 0.5 * z_bound**2, L * (z_bound - 0.5 * L))
+    fric_c = rows[:, MU] * rows[:, K0] * rows[:, RHO] * g * np.pi * rows[:, DIAM]
+    zero = np.zeros(len(rows))
+    return {
+        "soil elastic stiffness k_s": (np.sqrt(k_s / m_body), OSCILLATOR_BOUND),
+        "load limiter stiffness k_LL": (np.where(rigid, zero, np.sqrt(rows[:, K_LL] / m_red)),
+                                        OSCILLATOR_BOUND),
+        "limiter hard stop / guard k_stop": (
+            np.where(rigid, zero, np.sqrt(rows[:, K_STOP] / m_red)), OSCILLATOR_BOUND),
+        "shaft friction sign band (|v| < 1e-3 m/s)": (
+            fric_c * embedded / (FRICTION_BAND_MPS * m_body), DAMPER_BOUND),
+        "dispersion drag": (2.0 * rows[:, CD] * rows[:, RHO] * area * rows[:, V0] / m_body,
+                            DAMPER_BOUND),
+    }
+
+
+def max_stable_dt(rows: np.ndarray) -> np.ndarray:
+    """The largest step each row can take stably [s] (before the safety factor)."""
+    limit = np.full(len(rows), np.inf)
+    for rate, bound in stiffness_rates(rows).values():
+        with np.errstate(divide="ignore"):
+            limit = np.minimum(limit, np.where(rate > 0, bound / rate, np.inf))
+    return limit
+
+
+def check_step(rows: np.ndarray, labels=None) -> None:
+    """Raise :class:`StepSizeError` if any row's ``dt_s`` exceeds a term's stability limit."""
+    dt = rows[:, DT]
+    for term, (rate, bound) in stiffness_rates(rows).items():
+        bad = np.nonzero(rate * dt > bound)[0]
+        if len(bad):
+            i = int(bad[np.argmax((rate * dt)[bad])])
+            which = f"impact {labels[i]!r}" if labels is not None else f"impact row {i}"
+            suggested = SAFETY * bound / rate[i]
+            raise StepSizeError(
+                f"dt = {dt[i]:.3g} s is too large for the {term} of {which}: "
+                f"rate {rate[i]:.3g} 1/s times dt is {rate[i] * dt[i]:.3g}, above the RK23 "
+                f"stability bound {bound:.3g}. Use dt <= {suggested:.2g} s "
+                f"(--set solver.dt_s={suggested:.2g})"
+                + (f"; {len(bad)} rows are affected" if len(bad) > 1 else ""))

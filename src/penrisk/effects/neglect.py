@@ -1,0 +1,38 @@
+"""The "neglect" variant of every effect hook: the baseline model of MODEL.md.
+
+The kernel (:mod:`penrisk.core.kernel`) calls these hooks at fixed places; a model
+variant with effects switched on is the same kernel source compiled against hooks that
+compose the chosen effects (see :mod:`penrisk.effects.registry`).  The ``*_VARIES`` flags
+are compile-time constants, so with every effect neglected the kernel is exactly the
+baseline: the hooks and their branches fold away.
+
+Hook signatures (``row`` is the impact's input row, see :mod:`penrisk.core.layout`;
+``theta`` the effect parameters, ``row[N_INPUTS:]``):
+
+- ``bearing_factor(z, v, row, theta)``: multiplies the plastic bearing stiffness
+  ``f_ms = Cms rho g A`` at depth ``z`` [-] (area laws, depth- or rate-dependent ``Cms``).
+- ``drag_factor(z, v, row, theta)``: multiplies the dispersion drag at depth ``z`` [-].
+- ``extra_force(z, v, z_max, row, theta)``: a force added to ``F_soil`` [N], positive
+  resisting downward motion.
+"""
+
+from numba import njit
+
+BEARING_VARIES = False
+DRAG_VARIES = False
+HAS_EXTRA_FORCE = False
+
+
+@njit(cache=True)
+def bearing_factor(z, v, row, theta):
+    return 1.0
+
+
+@njit(cache=True)
+def drag_factor(z, v, row, theta):
+    return 1.0
+
+
+@njit(cache=True)
+def extra_force(z, v, z_max, row, theta):
+    return 0.0

@@ -1,0 +1,224 @@
+"""Physical effects as named, switchable model terms, and the model variants they compile to.
+
+An :class:`Effect` is one documented term (PySDM style: a named option with its paper),
+plugged into one hook of the kernel (see :mod:`penrisk.effects.neglect` for the hooks and
+their signatures).  A :class:`Model` is a choice of effects; ``Model()`` is the baseline of
+MODEL.md with every effect neglected.  Each distinct choice is compiled once: the kernel
+source is copied into a generated module whose hook block composes the chosen effects, and
+that module is cached on disk by numba like any other, under a name that hashes everything
+it depends on, so a second start loads machine code instead of compiling.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from penrisk._util import did_you_mean
+
+HOOKS = ("extra_force", "bearing_factor", "drag_factor")
+_BLOCK_START = "# >>> effect hooks"
+_BLOCK_END = "# <<< effect hooks"
+
+
+class EffectError(ValueError):
+    """An effect is unknown, badly declared, or does not compile."""
+
+
+@dataclass(frozen=True)
+class Effect:
+    """A named physical effect: functions plugged into kernel hooks, with its parameters.
+
+    Parameters
+    ----------
+    name : the effect's name, as a user switches it on (``--effect NAME``)
+    hooks : ``{hook: function}``, the kernel hooks it plugs into: ``"extra_force"`` (a
+        force added to the soil force [N]), ``"bearing_factor"`` or ``"drag_factor"`` (a
+        factor [-] on the bearing stiffness or the drag).  Each function is
+        numba-compilable, its signature follows the hook, and the effect's own parameters
+        arrive as the array ``theta``
+    params : ``{name: (initial, lower, upper)}``, in the order ``theta`` holds them
+    source_file : a user file the effect was loaded from, if any
+    reference : the literature the effect comes from
+    signature : ``"row"`` for library effects that read the impact row (geometry), or
+        ``"zvt"`` for user effects ``f(z, v, theta)``
+    """
+
+    name: str
+    hooks: dict
+    params: dict = field(default_factory=dict)
+    reference: str = ""
+    signature: str = "row"
+    source_file: str | None = None
+
+    @property
+    def param_names(self) -> list[str]:
+        return [f"{self.name}.{p}" for p in self.params]
+
+    def fingerprint(self) -> str:
+        src = f"{self.name}|{self.signature}|{sorted(self.hooks)}|{self.params}"
+        for fn in self.hooks.values():
+            try:
+                src += inspect.getsource(fn)
+            except (OSError, TypeError):
+                src += repr(fn)
+        if self.source_file:
+            src += Path(self.source_file).read_text()
+        return hashlib.sha256(src.encode()).hexdigest()
+
+
+# name -> Effect; the library registers into it on import (penrisk.effects.library).
+LIBRARY: dict[str, Effect] = {}
+
+
+def register(effect: Effect) -> Effect:
+    for hook in effect.hooks:
+        if hook not in HOOKS:
+            raise EffectError(f"effect {effect.name!r}: hook {hook!r} is not one of {HOOKS}")
+    for p, bounds in effect.params.items():
+        if not (isinstance(bounds, tuple) and len(bounds) == 3):
+            raise EffectError(f"effect {effect.name!r}, parameter {p!r}: give (initial, lower, "
+                              f"upper), got {bounds!r}")
+        init, lo, hi = (float(b) for b in bounds)
+        if not lo <= init <= hi:
+            raise EffectError(f"effect {effect.name!r}, parameter {p!r}: initial {init} is not "
+                              f"within its bounds [{lo}, {hi}]")
+    LIBRARY[effect.name] = effect
+    return effect
+
+
+def get_effect(name: str) -> Effect:
+    _load_library()
+    try:
+        return LIBRARY[name]
+    except KeyError:
+        raise EffectError(f"unknown effect {name!r}{did_you_mean(name, LIBRARY)}; "
+                          f"known effects: {', '.join(sorted(LIBRARY)) or '(none)'}") from None
+
+
+def _load_library():
+    import penrisk.effects.library  # noqa: F401  (registers the shipped effects)
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("PENRISK_CACHE_DIR")
+    base = Path(root) if root else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "penrisk"
+    path = base / "kernels"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+class Model:
+    """A model variant: the baseline plus the named effects, compiled into one kernel.
+
+    >>> Model()                       # the baseline of MODEL.md, every effect neglected
+    >>> Model(["depth_hardening"])    # one effect switched on
+    """
+
+    _kernels: dict[str, object] = {}
+
+    def __init__(self, effects: Sequence[str | Effect] = ()):
+        self.effects: tuple[Effect, ...] = tuple(
+            e if isinstance(e, Effect) else get_effect(e) for e in effects)
+        names = [e.name for e in self.effects]
+        if len(set(names)) != len(names):
+            raise EffectError(f"an effect is switched on twice: {names}")
+
+    @property
+    def name(self) -> str:
+        return "+".join(e.name for e in self.effects) or "baseline"
+
+    @property
+    def param_names(self) -> list[str]:
+        return [n for e in self.effects for n in e.param_names]
+
+    @property
+    def param_initial(self) -> list[float]:
+        return [float(b[0]) for e in self.effects for b in e.params.values()]
+
+    @property
+    def param_bounds(self) -> list[tuple[float, float]]:
+        return [(float(b[1]), float(b[2])) for e in self.effects for b in e.params.values()]
+
+    def __repr__(self):
+        return f"Model({[e.name for e in self.effects]!r})"
+
+    @property
+    def kernel(self):
+        """The compiled kernel module of this variant (compiled, or loaded from cache)."""
+        if not self.effects:
+            from penrisk.core import kernel
+            return kernel
+        key = self._key()
+        if key not in Model._kernels:
+            Model._kernels[key] = self._build(key)
+        return Model._kernels[key]
+
+    def _key(self) -> str:
+        from penrisk.core import kernel
+        h = hashlib.sha256(Path(kernel.__file__).read_bytes())
+        for e in self.effects:
+            h.update(e.fingerprint().encode())
+        return h.hexdigest()[:16]
+
+    def _build(self, key: str):
+        from penrisk.core import kernel
+        template = Path(kernel.__file__).read_text()
+        start, end = template.index(_BLOCK_START), template.index(_BLOCK_END)
+        source = template[:start] + self._hook_block() + template[end + len(_BLOCK_END):]
+        modname = f"penrisk_variant_{key}"
+        path = cache_dir() / f"{modname}.py"
+        if not path.exists() or path.read_text() != source:
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(source)
+            os.replace(tmp, path)  # atomic: concurrent builders never see half a file
+        spec = importlib.util.spec_from_file_location(modname, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[modname] = module
+        spec.loader.exec_module(module)
+        return module
+
+    def _hook_block(self) -> str:
+        """Source of the hook block composing this variant's effects."""
+        lines = [f"{_BLOCK_START} (generated for: {self.name})", "from numba import njit as _njit"]
+        offset = 0
+        calls = {h: [] for h in HOOKS}
+        for i, e in enumerate(self.effects):
+            n = len(e.params)
+            th = f"theta[{offset}:{offset + n}]"
+            offset += n
+            for hook, fn in e.hooks.items():
+                alias = f"_effect_{i}_{hook}"
+                if e.source_file:
+                    lines += [
+                        "from penrisk.effects.user import load_effect_function as _load",
+                        f"{alias} = _load({e.source_file!r}, {e.name!r})",
+                    ]
+                else:
+                    lines.append(f"from {fn.__module__} import {fn.__name__} as {alias}")
+                if e.signature == "zvt":
+                    args = f"z, v, {th}"
+                elif hook == "extra_force":
+                    args = f"z, v, z_max, row, {th}"
+                else:
+                    args = f"z, v, row, {th}"
+                calls[hook].append(f"{alias}({args})")
+        lines.append(f"BEARING_VARIES = {bool(calls['bearing_factor'])}")
+        lines.append(f"DRAG_VARIES = {bool(calls['drag_factor'])}")
+        lines.append(f"HAS_EXTRA_FORCE = {bool(calls['extra_force'])}")
+        lines += ["", "", "@_njit(cache=True)", "def extra_force(z, v, z_max, row, theta):",
+                  f"    return {' + '.join(calls['extra_force']) or '0.0'}",
+                  "", "", "@_njit(cache=True)", "def bearing_factor(z, v, row, theta):",
+                  f"    return {' * '.join(calls['bearing_factor']) or '1.0'}",
+                  "", "", "@_njit(cache=True)", "def drag_factor(z, v, row, theta):",
+                  f"    return {' * '.join(calls['drag_factor']) or '1.0'}", ""]
+        return "\n".join(lines) + "\n"
+
+
+BASELINE = Model()

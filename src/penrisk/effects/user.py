@@ -1,0 +1,106 @@
+"""User-defined effects: ``@penrisk.effect`` in a file of the user's own.
+
+    @penrisk.effect(name="duricrust", params={"F0": (500.0, 0.0, 5e4), "h": (0.05, 0.005, 0.5)})
+    def duricrust(z, v, theta):
+        return theta[0] * math.exp(-z / theta[1]) if v > 0.0 else 0.0
+
+The function gets the depth ``z`` [m], the primary's velocity ``v`` [m/s] and its
+parameters ``theta`` in the declared order, and returns a force [N] added to the soil force
+(positive resists downward motion).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+from numba import njit
+
+from penrisk.effects.registry import Effect, EffectError, register
+
+
+def effect(name: str, params: dict | None = None, reference: str = ""):
+    """Declare a user effect: an extra soil force ``f(z, v, theta) -> F [N]``.
+
+    Parameters
+    ----------
+    name : the name that switches it on and prefixes its parameters in results
+    params : ``{parameter: (initial, lower, upper)}``; every parameter needs bounds
+    reference : where the physics comes from, shown with the results
+    """
+    if not isinstance(name, str) or not name.isidentifier():
+        raise EffectError(f"effect name {name!r} must be a Python identifier (letters, digits, _)")
+    params = dict(params or {})
+
+    def decorate(function):
+        source = getattr(function, "__code__", None)
+        source_file = source.co_filename if source is not None else None
+        return register(Effect(name=name, hooks={"extra_force": function},
+                               params=params, reference=reference, signature="zvt",
+                               source_file=source_file if _is_user_file(source_file) else None))
+
+    return decorate
+
+
+def _is_user_file(path):
+    return path is not None and Path(path).is_file() and "penrisk" not in Path(path).parts
+
+
+def load_effects_file(path: str | Path) -> list[Effect]:
+    """Import a user's effect file and return the effects it declares, compile-checked."""
+    path = Path(path).resolve()
+    if not path.is_file():
+        raise EffectError(f"effect file {path} does not exist")
+    module = _import_file(path)
+    effects = [v for v in vars(module).values() if isinstance(v, Effect)]
+    if not effects:
+        raise EffectError(f"effect file {path} declares no effect: decorate a function with "
+                          "@penrisk.effect(name=..., params={...})")
+    for e in effects:
+        _check_compiles(e, path)
+    return effects
+
+
+def load_effect_function(path: str, name: str):
+    """The jitted function of effect ``name`` in ``path`` (used by generated kernels)."""
+    module = _import_file(Path(path))
+    for v in vars(module).values():
+        if isinstance(v, Effect) and v.name == name:
+            return njit(cache=False)(v.hooks["extra_force"])
+    raise EffectError(f"effect file {path} has no effect named {name!r}")
+
+
+def _import_file(path: Path):
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
+    modname = f"penrisk_user_effects_{path.stem}_{digest}"
+    if modname in sys.modules:
+        return sys.modules[modname]
+    spec = importlib.util.spec_from_file_location(modname, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[modname] = module
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:
+        del sys.modules[modname]
+        raise EffectError(f"effect file {path} failed to import: {type(exc).__name__}: {exc}") from exc
+    return module
+
+
+def _check_compiles(e: Effect, path: Path) -> None:
+    """Compile the effect alone and call it once, so errors name the user's function."""
+    import numpy as np
+
+    theta = np.array([b[0] for b in e.params.values()], dtype=np.float64)
+    try:
+        value = njit(cache=False)(e.hooks["extra_force"])(0.1, 1.0, theta)
+    except Exception as exc:
+        raise EffectError(
+            f"effect {e.name!r} in {path} does not compile with numba: it must be a plain "
+            f"function of floats (z, v) and a float array theta, using math/numpy only, "
+            f"and return a float. numba said: {str(exc).splitlines()[0]}") from exc
+    if not isinstance(value, float) or not math.isfinite(value):
+        raise EffectError(f"effect {e.name!r} in {path} returned {value!r} at z=0.1 m, v=1 m/s "
+                          "with its initial parameters: it must return a finite force [N]")

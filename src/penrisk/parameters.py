@@ -1,0 +1,206 @@
+"""The physical description of one impact: probe, load limiter, soil, impact conditions.
+
+These are plain, frozen dataclasses with SI units in every field name. They are what a
+user edits (by preset, ``--set`` dotted override or TOML file); :mod:`penrisk.core.layout`
+packs them into the flat float64 rows the compiled kernel reads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+G_EARTH = 9.80665
+"""Standard gravity [m/s^2]; also the unit ``g0`` of every peak-g output."""
+G_MARS = 3.73
+"""Mars surface gravity [m/s^2] (the reference paper's value)."""
+
+
+class ParameterError(ValueError):
+    """A parameter is missing, unknown or physically impossible; the message names it."""
+
+
+@dataclass(frozen=True)
+class LoadLimiter:
+    """Crushable load limiter between the primary structure and the payload.
+
+    Parameters
+    ----------
+    f_lim_N : crush (plateau) force [N]
+    k_ll_Npm : elastic stiffness [N/m]
+    stroke_m : usable crush stroke [m]; once crushed this far it bottoms out
+    k_stop_Npm : hard-stop stiffness once bottomed, and of the payload guard [N/m];
+        ``None`` means ``50 * k_ll_Npm`` (MODEL.md choice)
+    guard_m : how far the payload may lift off its seat before the guard stops it [m]
+    """
+
+    f_lim_N: float
+    k_ll_Npm: float
+    stroke_m: float
+    k_stop_Npm: float | None = None
+    guard_m: float = 0.01
+
+    @property
+    def k_stop(self) -> float:
+        return 50.0 * self.k_ll_Npm if self.k_stop_Npm is None else self.k_stop_Npm
+
+    def validate(self, where: str = "limiter") -> None:
+        _positive(where, "f_lim_N", self.f_lim_N)
+        _positive(where, "k_ll_Npm", self.k_ll_Npm)
+        _non_negative(where, "stroke_m", self.stroke_m)
+        if self.k_stop_Npm is not None:
+            _positive(where, "k_stop_Npm", self.k_stop_Npm)
+        _non_negative(where, "guard_m", self.guard_m)
+
+
+@dataclass(frozen=True)
+class Probe:
+    """A penetrator: primary structure (nose and shell) plus a payload on a limiter.
+
+    Parameters
+    ----------
+    m_prim_kg : primary structure mass [kg]
+    m_payload_kg : payload mass [kg]
+    diameter_m : body diameter D [m]
+    body_length_m : full length, nose and cylinder, ``L_body`` [m]
+    nose_length_m : tangent-ogive nose length ``L_n`` [m] (used by nose-shape effects)
+    ogive_radius_m : ogive radius ``R_n`` [m] (used by nose-shape effects)
+    limiter : the load limiter, or ``None`` for a rigid payload (one body)
+    gravity_mps2 : local gravity where this probe lands [m/s^2]
+    """
+
+    m_prim_kg: float
+    m_payload_kg: float
+    diameter_m: float
+    body_length_m: float
+    nose_length_m: float
+    ogive_radius_m: float
+    limiter: LoadLimiter | None
+    gravity_mps2: float = G_EARTH
+    name: str = "custom"
+    source: str = ""
+
+    def validate(self, where: str = "probe") -> None:
+        _positive(where, "m_prim_kg", self.m_prim_kg)
+        _positive(where, "m_payload_kg", self.m_payload_kg)
+        _positive(where, "diameter_m", self.diameter_m)
+        _positive(where, "body_length_m", self.body_length_m)
+        _non_negative(where, "nose_length_m", self.nose_length_m)
+        _non_negative(where, "ogive_radius_m", self.ogive_radius_m)
+        _non_negative(where, "gravity_mps2", self.gravity_mps2)
+        if self.nose_length_m > self.body_length_m:
+            raise ParameterError(
+                f"{where}.nose_length_m = {self.nose_length_m} is longer than "
+                f"{where}.body_length_m = {self.body_length_m}")
+        if self.limiter is not None:
+            self.limiter.validate("limiter")
+
+
+@dataclass(frozen=True)
+class Soil:
+    """Soil parameters of the semi-empirical model (MODEL.md, paper section 2.1).
+
+    Parameters
+    ----------
+    rho_kgm3 : bulk density [kg/m^3]
+    E_Pa : elastic modulus ``E_s`` [Pa]
+    nu : Poisson ratio [-], in [0, 0.5)
+    mu : penetrator-soil wall friction coefficient [-]
+    phi_deg : friction angle [deg], gives ``K0 = 1 - sin(phi)`` (Jaky) unless ``K0`` is set
+    K0 : lateral earth pressure coefficient at rest [-]
+    Cd : dispersion-drag coefficient [-]
+    Cms : mechanical-strength (bearing) coefficient [-]
+    S_number : Young's penetrability number [-] (optional, for the empirical cross-check)
+    """
+
+    rho_kgm3: float
+    E_Pa: float
+    nu: float
+    mu: float
+    Cd: float
+    Cms: float
+    phi_deg: float | None = None
+    K0: float | None = None
+    S_number: float | None = None
+    cohesion_Pa: float = 0.0
+    name: str = "custom"
+    source: str = ""
+
+    @property
+    def k0(self) -> float:
+        if self.K0 is not None:
+            return self.K0
+        if self.phi_deg is None:
+            raise ParameterError(f"soil {self.name!r}: give phi_deg or K0 (for the shaft friction)")
+        return 1.0 - math.sin(math.radians(self.phi_deg))
+
+    def validate(self, where: str = "soil") -> None:
+        _positive(where, "rho_kgm3", self.rho_kgm3)
+        _positive(where, "E_Pa", self.E_Pa)
+        if not (0.0 <= self.nu < 0.5):
+            raise ParameterError(f"{where}.nu = {self.nu!r} is outside [0, 0.5)")
+        _non_negative(where, "mu", self.mu)
+        _non_negative(where, "Cd", self.Cd)
+        _non_negative(where, "Cms", self.Cms)
+        if self.phi_deg is not None and not (0.0 <= self.phi_deg < 90.0):
+            raise ParameterError(f"{where}.phi_deg = {self.phi_deg!r} is outside [0, 90)")
+        if self.K0 is not None:
+            _non_negative(where, "K0", self.K0)
+        self.k0  # noqa: B018 - raises when neither phi_deg nor K0 is given
+
+
+@dataclass(frozen=True)
+class Solver:
+    """Fixed-step integration settings.
+
+    Parameters
+    ----------
+    dt_s : RK23 step [s]
+    t_max_s : give up (flag ``timed_out``) after this long [s]
+    """
+
+    dt_s: float = 1e-5
+    t_max_s: float = 2.0
+
+    def validate(self, where: str = "solver") -> None:
+        _positive(where, "dt_s", self.dt_s)
+        _positive(where, "t_max_s", self.t_max_s)
+        if self.dt_s >= self.t_max_s:
+            raise ParameterError(f"{where}.dt_s = {self.dt_s} is not below t_max_s = {self.t_max_s}")
+
+
+@dataclass(frozen=True)
+class Impact:
+    """One impact: a probe hitting a soil vertically at ``v0_mps``."""
+
+    probe: Probe
+    soil: Soil
+    v0_mps: float
+    gravity_mps2: float | None = None  # None: the probe's own
+    solver: Solver = field(default_factory=Solver)
+
+    @property
+    def gravity(self) -> float:
+        return self.probe.gravity_mps2 if self.gravity_mps2 is None else self.gravity_mps2
+
+    def validate(self) -> None:
+        self.probe.validate()
+        self.soil.validate()
+        self.solver.validate()
+        _positive("impact", "v0_mps", self.v0_mps)
+        _non_negative("impact", "gravity_mps2", self.gravity)
+
+
+def _positive(where, name, value):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ParameterError(f"{where}.{name} = {value!r} must be a positive number")
+
+
+def _non_negative(where, name, value):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise ParameterError(f"{where}.{name} = {value!r} must be a non-negative number")
+
+
+def field_names(cls) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls)]
