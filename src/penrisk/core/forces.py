@@ -32,7 +32,7 @@ def bearing_stiffnesses(Cms, rho, g, area, E, nu, radius):
 
 
 @njit(cache=True)
-def bearing_force(z, z_max, k_ser_z, f_env_zmax, k_s):
+def bearing_force(z, z_max, k_ser_z, k_ser_zmax, k_s):
     """Elastic-plastic, unidirectional bearing ``F_ms`` [N] (paper Table 2, algebraic form).
 
     Parameters
@@ -40,7 +40,8 @@ def bearing_force(z, z_max, k_ser_z, f_env_zmax, k_s):
     z : nose depth now [m]
     z_max : deepest depth reached so far [m] (history)
     k_ser_z : loading stiffness at depth ``z`` [N/m]
-    f_env_zmax : envelope force at ``z_max``, ``k_ser(z_max) z_max`` [N]
+    k_ser_zmax : loading stiffness at ``z_max`` [N/m]: the envelope force there is
+        ``k_ser(z_max) z_max``, where unloading starts
     k_s : elastic (unloading/reloading) stiffness [N/m]
 
     Fresh soil (``z >= z_max``) loads along the plastic envelope ``k_ser z``; below the
@@ -49,7 +50,7 @@ def bearing_force(z, z_max, k_ser_z, f_env_zmax, k_s):
     """
     if z >= z_max:
         return k_ser_z * z
-    f = f_env_zmax - k_s * (z_max - z)
+    f = k_ser_zmax * z_max - k_s * (z_max - z)
     return f if f > 0.0 else 0.0
 
 

@@ -106,6 +106,14 @@ def _load_library():
     import penrisk.effects.library  # noqa: F401  (registers the shipped effects)
 
 
+def _core_sources() -> list[Path]:
+    import penrisk.core
+    import penrisk.effects.neglect
+
+    core = Path(penrisk.core.__file__).parent
+    return sorted(core.glob("*.py")) + [Path(penrisk.effects.neglect.__file__)]
+
+
 def cache_dir() -> Path:
     root = os.environ.get("PENRISK_CACHE_DIR")
     base = Path(root) if root else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "penrisk"
@@ -151,18 +159,22 @@ class Model:
 
     @property
     def kernel(self):
-        """The compiled kernel module of this variant (compiled, or loaded from cache)."""
-        if not self.effects:
-            from penrisk.core import kernel
-            return kernel
+        """The compiled kernel module of this variant (compiled, or loaded from cache).
+
+        The baseline goes through the same path as every variant.  numba's on-disk cache
+        only notices edits to the file that holds a jitted function, not to the functions
+        it calls; naming the generated module after a hash of every source it compiles in
+        means an edited force law can never be served from a stale cache.
+        """
         key = self._key()
         if key not in Model._kernels:
             Model._kernels[key] = self._build(key)
         return Model._kernels[key]
 
     def _key(self) -> str:
-        from penrisk.core import kernel
-        h = hashlib.sha256(Path(kernel.__file__).read_bytes())
+        h = hashlib.sha256()
+        for path in _core_sources():
+            h.update(path.read_bytes())
         for e in self.effects:
             h.update(e.fingerprint().encode())
         return h.hexdigest()[:16]
@@ -171,7 +183,10 @@ class Model:
         from penrisk.core import kernel
         template = Path(kernel.__file__).read_text()
         start, end = template.index(_BLOCK_START), template.index(_BLOCK_END)
-        source = template[:start] + self._hook_block() + template[end + len(_BLOCK_END):]
+        if self.effects:
+            source = template[:start] + self._hook_block() + template[end + len(_BLOCK_END):]
+        else:
+            source = template  # the baseline: the template's own hooks neglect every effect
         modname = f"penrisk_variant_{key}"
         path = cache_dir() / f"{modname}.py"
         if not path.exists() or path.read_text() != source:

@@ -20,7 +20,14 @@ While the body loads fresh soil, ``z_max`` and ``z`` integrate the same rate, so
 equal; once ``v`` turns, ``z_max`` freezes. The force laws use ``max(z_max, z)`` and
 ``max(c_max, c)`` exactly as MODEL.md writes them, so a rounding-level lag of the
 integrated history behind ``z`` (or ``c``) changes no force, and every force stays a
-continuous function of the extended state.
+continuous function of the extended state. The switches in the history rates (and the
+kinks of the force laws) are where the adaptive step control shrinks the step.
+
+The two-body state is ``[z, v, c, w, z_max, c_max]`` with ``c = y - z`` and
+``w = u - v``: MODEL.md's equations of motion, with the payload carried relative to the
+primary so that the limiter compression (a fraction of a millimetre while elastic) gets its
+own error control instead of being the difference of two positions near a metre. A rigid
+payload (no limiter) has the state ``[z, v, z_max]`` and the mass ``m_prim + m_pl``.
 
 How the run stops
 -----------------
@@ -32,7 +39,9 @@ down (``u > 0``), the event does not fire and the integration simply goes on, wh
 behaviour MODEL.md asks for without restarting the solver. A second, non-terminal event on
 ``v`` crossing zero from above records every turning point of the primary; the depth is
 the largest ``z`` at those events (the analogue of MODEL.md's Hermite maximum, but located
-on the solver's dense output to root-finder precision).
+on the solver's dense output to root-finder precision), or the end state's ``z`` if the
+primary is still moving down when the integration ends (``t_end``, or the time limit).
+Events are seen as sign changes between accepted steps, like MODEL.md's end-of-step test.
 
 How the peaks are sampled
 -------------------------
@@ -269,7 +278,8 @@ def solve_impact_scipy(
         decelerations [g0]; ``crush_m`` final permanent crush [m]; ``bottomed`` (bool);
         ``timed_out`` (bool, reached ``t_max_s`` before stopping); ``t_stop_s`` stop time
         [s] (``t_end`` or ``t_max_s`` if it did not stop); ``n_rhs`` RHS evaluations
-        (``sol.nfev``); ``exposed_length_m`` ``L_body - depth`` [m]; ``z_end_m``,
+        (``sol.nfev``, the solver's only; the peak evaluation is not counted);
+        ``exposed_length_m`` ``L_body - depth`` [m]; ``z_end_m``,
         ``v_end_mps``, ``y_end_m``, ``u_end_mps`` the final state [m, m/s] (for a rigid
         payload ``y = z`` and ``u = v``).
 

@@ -1,0 +1,900 @@
+"""Drop-test measurement campaigns: a directory of hand-written CSV files <-> one Dataset.
+
+A campaign directory holds
+
+``tests.csv``
+    One row per drop test. Required columns: ``test_id`` (any unique text), ``soil``,
+    ``v0_mps``, ``m_prim_kg``, ``m_payload_kg``, ``f_lim_N`` (a number, or the text
+    ``none`` for no limiter: a rigid payload). Optional inputs, defaulting to the lab probe
+    preset :data:`penrisk.presets.probes.LAB`: ``gravity_mps2`` (9.80665), ``k_ll_Npm``,
+    ``stroke_mm`` (86.4), ``diameter_m`` (0.2), ``body_length_m`` (0.88),
+    ``nose_length_m`` (0.28), ``stones`` (one of :data:`STONES`, default ``none``) and
+    ``stone_diameter_m``. Measured results, each optional and each with an optional
+    ``<name>_sigma`` (one-sigma measurement uncertainty, > 0): ``depth_m``,
+    ``payload_peak_g``, ``nose_peak_g`` (peak deceleration in units of g0 = 9.80665 m/s^2),
+    ``crush_mm``. An empty cell in a result column means "not measured" (NaN). A free-text
+    ``notes`` column is allowed.
+``soils.csv``
+    One row per soil. Required: ``soil``, ``rho_kgm3``, ``E_Pa``, ``nu``, ``mu``; optional
+    ``phi_deg`` (gives ``K0 = 1 - sin(phi)``) or ``K0`` (one of the two is needed; ``K0``
+    wins when both are given), ``S_number`` (Young's penetrability number),
+    ``cohesion_Pa`` (default 0), ``Cd``, ``Cms``, ``notes``. A soil without ``Cd``/``Cms``
+    can be read (they become NaN) but :func:`campaign_impacts` refuses to simulate it.
+``series/<test_id>.csv`` (optional)
+    A time series: ``t_s`` (required, strictly increasing, 0 at impact) and any of
+    ``payload_g``, ``nose_g`` (positive for deceleration), ``depth_m``.
+
+:func:`read_campaign` validates everything (columns, values, cross references) before it
+returns; every problem found is reported at once in one :class:`CampaignError`, each
+naming the file, the 1-based data row (blank lines are skipped and not counted) with its
+test id or soil name, the column, the offending value and what would be valid.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.resources
+import math
+import pathlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from penrisk._util import did_you_mean
+from penrisk.parameters import G_EARTH, Impact, LoadLimiter, ParameterError, Probe, Soil, Solver
+from penrisk.presets.probes import LAB
+
+TESTS_CSV = "tests.csv"
+SOILS_CSV = "soils.csv"
+SERIES_DIR = "series"
+
+STONES = ("none", "radius_single", "radius_double", "diameter_center", "diameter_offcenter")
+"""Stone labels for ``tests.csv``: no stones; one / two layers of penetrator-radius stones;
+a penetrator-diameter stone hit at its centre; diameter-size stones around the impact point."""
+
+MEASURED = ("depth_m", "payload_peak_g", "nose_peak_g", "crush_mm")
+"""The measured-result columns of ``tests.csv``; each may have a ``<name>_sigma`` column."""
+
+SERIES_SIGNALS = ("payload_g", "nose_g", "depth_m")
+"""The signal columns a ``series/<test_id>.csv`` may hold besides ``t_s``."""
+
+
+class CampaignError(ValueError):
+    """A campaign directory is missing, malformed or physically impossible.
+
+    ``problems`` lists every problem found; the message is the one problem, or all of them.
+    """
+
+    def __init__(self, problems: str | Sequence[str]):
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        if len(self.problems) == 1:
+            message = self.problems[0]
+        else:
+            message = (f"{len(self.problems)} problems:\n"
+                       + "\n".join(f"  - {p}" for p in self.problems))
+        super().__init__(message)
+
+
+# --------------------------------------------------------------------------- columns
+
+@dataclass(frozen=True)
+class _Column:
+    name: str
+    kind: str  # "text", "number", "f_lim", "stones"
+    units: str  # CF-style units attr; "1" dimensionless, "" text and flags
+    long_name: str
+    check: str = "finite"  # "positive", "non_negative", "finite", "nu", "phi"
+    required: bool = False
+    default: float | str | None = None  # for an empty cell or an absent column
+    measured: bool = False
+
+    def valid(self) -> str:
+        """What a valid value is, for the error messages."""
+        unit = "-" if self.units in ("1", "") else self.units
+        return {
+            "positive": f"must be a positive number [{unit}]",
+            "non_negative": f"must be a non-negative number [{unit}]",
+            "finite": f"must be a finite number [{unit}]",
+            "nu": "must be a number in [0, 0.5) [-]",
+            "phi": "must be a number in [0, 90) [deg]",
+        }[self.check]
+
+
+def _ok(check: str, x: float) -> bool:
+    if not math.isfinite(x):
+        return False
+    return {"positive": x > 0, "non_negative": x >= 0, "finite": True,
+            "nu": 0.0 <= x < 0.5, "phi": 0.0 <= x < 90.0}[check]
+
+
+_TEST_COLUMNS: tuple[_Column, ...] = (
+    _Column("test_id", "text", "", "drop test identifier", required=True),
+    _Column("soil", "text", "", "soil name (a row of soils.csv)", required=True),
+    _Column("v0_mps", "number", "m/s", "impact velocity", "positive", required=True),
+    _Column("m_prim_kg", "number", "kg", "primary structure mass", "positive", required=True),
+    _Column("m_payload_kg", "number", "kg", "payload mass", "positive", required=True),
+    _Column("f_lim_N", "f_lim", "N", "load limiter crush force (NaN: no limiter)", "positive",
+            required=True),
+    _Column("gravity_mps2", "number", "m/s^2", "local gravity", "non_negative",
+            default=G_EARTH),
+    _Column("k_ll_Npm", "number", "N/m", "load limiter elastic stiffness", "positive",
+            default=LAB.limiter.k_ll_Npm),
+    _Column("stroke_mm", "number", "mm", "load limiter usable crush stroke", "non_negative",
+            default=round(LAB.limiter.stroke_m * 1e3, 9)),
+    _Column("diameter_m", "number", "m", "body diameter D", "positive",
+            default=LAB.diameter_m),
+    _Column("body_length_m", "number", "m", "full body length L_body (nose and cylinder)",
+            "positive", default=LAB.body_length_m),
+    _Column("nose_length_m", "number", "m", "tangent-ogive nose length L_n", "non_negative",
+            default=LAB.nose_length_m),
+    _Column("stones", "stones", "", "stone configuration at the impact site: "
+            + ", ".join(STONES), default="none"),
+    _Column("stone_diameter_m", "number", "m", "stone diameter (NaN: no stones or unknown)",
+            "positive"),
+    _Column("depth_m", "number", "m", "measured penetration depth (at rest)",
+            "non_negative", measured=True),
+    _Column("payload_peak_g", "number", "g0", "measured peak payload deceleration",
+            "non_negative", measured=True),
+    _Column("nose_peak_g", "number", "g0", "measured peak nose deceleration",
+            "non_negative", measured=True),
+    _Column("crush_mm", "number", "mm", "measured load limiter crushed length",
+            "non_negative", measured=True),
+    _Column("notes", "text", "", "free-text notes"),
+)
+
+
+def _with_sigmas(columns: tuple[_Column, ...]) -> tuple[_Column, ...]:
+    out = []
+    for col in columns:
+        out.append(col)
+        if col.measured:
+            out.append(_Column(f"{col.name}_sigma", "number", col.units,
+                               f"one-sigma uncertainty of the {col.long_name}", "positive",
+                               measured=True))
+    # keep notes last
+    notes = [c for c in out if c.name == "notes"]
+    return tuple(c for c in out if c.name != "notes") + tuple(notes)
+
+
+TEST_COLUMNS = _with_sigmas(_TEST_COLUMNS)
+_TEST_BY_NAME = {c.name: c for c in TEST_COLUMNS}
+
+SOIL_COLUMNS: tuple[_Column, ...] = (
+    _Column("soil", "text", "", "soil name", required=True),
+    _Column("rho_kgm3", "number", "kg/m^3", "soil bulk density", "positive", required=True),
+    _Column("E_Pa", "number", "Pa", "soil elastic modulus E_s", "positive", required=True),
+    _Column("nu", "number", "1", "soil Poisson ratio", "nu", required=True),
+    _Column("mu", "number", "1", "penetrator-soil wall friction coefficient", "non_negative",
+            required=True),
+    _Column("phi_deg", "number", "deg", "soil friction angle (NaN: not given)", "phi"),
+    _Column("K0", "number", "1", "lateral earth pressure coefficient at rest (given, or "
+            "1 - sin(phi), Jaky)", "non_negative"),
+    _Column("S_number", "number", "1", "Young's soil penetrability number S (NaN: unknown)",
+            "positive"),
+    _Column("cohesion_Pa", "number", "Pa", "soil cohesion", "non_negative", default=0.0),
+    _Column("Cd", "number", "1", "dispersion-drag coefficient Cd (NaN: not calibrated)",
+            "non_negative"),
+    _Column("Cms", "number", "1", "mechanical-strength coefficient Cms (NaN: not calibrated)",
+            "non_negative"),
+    _Column("notes", "text", "", "free-text notes on the soil"),
+)
+_SOIL_BY_NAME = {c.name: c for c in SOIL_COLUMNS}
+
+SERIES_COLUMNS: tuple[_Column, ...] = (
+    _Column("t_s", "number", "s", "time since impact", "finite", required=True),
+    _Column("payload_g", "number", "g0", "payload deceleration", "finite"),
+    _Column("nose_g", "number", "g0", "nose deceleration", "finite"),
+    _Column("depth_m", "number", "m", "nose tip depth", "finite"),
+)
+_SERIES_BY_NAME = {c.name: c for c in SERIES_COLUMNS}
+
+
+# --------------------------------------------------------------------------- CSV reading
+
+@dataclass
+class _Table:
+    path: pathlib.Path
+    header: list[str]
+    rows: list[tuple[int, list[str]]]  # (1-based data row number, stripped cells)
+
+    def column(self, name: str) -> int | None:
+        return self.header.index(name) if name in self.header else None
+
+
+def _read_csv(path: pathlib.Path, problems: list[str], what: str) -> _Table | None:
+    """Read a CSV file; header and row-shape problems go to ``problems``."""
+    if not path.is_file():
+        problems.append(f"{path}: file is missing ({what} is required)")
+        return None
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            raw_rows = list(csv.reader(f))
+    except UnicodeDecodeError as exc:
+        problems.append(f"{path}: is not UTF-8 text ({exc})")
+        return None
+    except csv.Error as exc:
+        problems.append(f"{path}: is not valid CSV ({exc})")
+        return None
+    raw_rows = [r for r in raw_rows if any(c.strip() for c in r)]  # skip blank lines
+    if not raw_rows:
+        problems.append(f"{path}: file is empty; it needs a header row naming the columns")
+        return None
+    header = [h.strip() for h in raw_rows[0]]
+    while header and header[-1] == "":  # a trailing comma in the header
+        header.pop()
+    rows = []
+    for n, cells in enumerate(raw_rows[1:], start=1):
+        cells = [c.strip() for c in cells]
+        if len(cells) > len(header) and not any(cells[len(header):]):
+            cells = cells[:len(header)]  # trailing empty cells, as spreadsheets write them
+        if len(cells) != len(header):
+            problems.append(f"{path} row {n}: has {len(cells)} cells but the header has "
+                            f"{len(header)} columns; every row needs one cell per column "
+                            f"(leave a cell empty, keep its comma)")
+            continue
+        rows.append((n, cells))
+    return _Table(path, header, rows)
+
+
+def _check_header(table: _Table, known: Mapping[str, _Column], problems: list[str]) -> None:
+    seen = set()
+    for j, name in enumerate(table.header, start=1):
+        if name == "":
+            problems.append(f"{table.path}: header column {j} has no name")
+        elif name in seen:
+            problems.append(f"{table.path}: column {name!r} appears twice in the header")
+        elif name not in known:
+            problems.append(f"{table.path}: unknown column {name!r}{did_you_mean(name, known)}; "
+                            f"known columns: {', '.join(known)}")
+        seen.add(name)
+    for col in known.values():
+        if col.required and col.name not in table.header:
+            required = ", ".join(c.name for c in known.values() if c.required)
+            problems.append(f"{table.path}: required column {col.name!r} is missing "
+                            f"(required columns: {required})")
+
+
+def _parse_column(table: _Table, col: _Column, where: list[str], problems: list[str],
+                  hint: str = "") -> list:
+    """Parse one column for every row: float (NaN if empty), str, or None where invalid."""
+    j = table.column(col.name)
+    if j is None and col.required:
+        return [None] * len(table.rows)  # the missing column is reported once, by the header
+    out: list = []
+    for (n, cells), loc in zip(table.rows, where):
+        raw = cells[j] if j is not None else ""
+        prefix = f"{loc}, column {col.name!r}: value {raw!r}"
+        if col.kind == "text":
+            if col.required and raw == "":
+                problems.append(f"{prefix} is empty; a {col.long_name} is required")
+                out.append(None)
+            else:
+                out.append(raw if raw or col.default is None else col.default)
+            continue
+        if col.kind == "stones":
+            value = raw or col.default
+            if value not in STONES:
+                problems.append(f"{prefix} is not a stones label{did_you_mean(value, STONES)}; "
+                                f"must be one of: {', '.join(STONES)}")
+                value = None
+            out.append(value)
+            continue
+        if raw == "":
+            if col.required:
+                extra = (", or 'none' for no limiter (rigid payload)"
+                         if col.kind == "f_lim" else "")
+                problems.append(f"{prefix} is empty; a value is required: it "
+                                f"{col.valid()}{extra}")
+                out.append(None)
+            else:
+                out.append(math.nan if col.default is None else float(col.default))
+            continue
+        if col.kind == "f_lim" and raw.lower() == "none":
+            out.append(math.nan)
+            continue
+        extra = " or 'none' for no limiter (rigid payload)" if col.kind == "f_lim" else ""
+        try:
+            x = float(raw)
+        except ValueError:
+            problems.append(f"{prefix} is not a number; it {col.valid()}{extra}{hint}")
+            out.append(None)
+            continue
+        if not _ok(col.check, x):
+            problems.append(f"{prefix} {col.valid()}{extra}{hint if not math.isfinite(x) else ''}")
+            out.append(None)
+            continue
+        out.append(x)
+    return out
+
+
+def _keys(table: _Table, key: str) -> list[str]:
+    j = table.column(key)
+    return [cells[j] if j is not None else "" for _, cells in table.rows]
+
+
+def _where(table: _Table, key: str, keys: list[str]) -> list[str]:
+    """``"<path>/tests.csv row 3 (test_id 'T03')"`` for every row."""
+    return [f"{table.path} row {n} ({key} {k!r})" for (n, _), k in zip(table.rows, keys)]
+
+
+# --------------------------------------------------------------------------- tests.csv
+
+def _parse_tests(path: pathlib.Path, problems: list[str]) -> tuple[list[str], dict] | None:
+    table = _read_csv(path, problems, "one row per drop test")
+    if table is None:
+        return None
+    _check_header(table, _TEST_BY_NAME, problems)
+    if not table.rows:
+        problems.append(f"{path}: has a header but no data rows (one row per drop test)")
+        return None
+    keys = _keys(table, "test_id")
+    where = _where(table, "test_id", keys)
+    hint = "; leave the cell empty if it was not measured"
+    values = {c.name: _parse_column(table, c, where, problems, hint if c.measured else "")
+              for c in TEST_COLUMNS}
+    f_col = table.column("f_lim_N")
+    values["has_limiter"] = [
+        (cells[f_col].lower() != "none") if f_col is not None else True
+        for _, cells in table.rows]
+
+    first_row: dict[str, int] = {}
+    for (n, _), loc, tid in zip(table.rows, where, keys):
+        if tid == "":
+            continue
+        if tid in first_row:
+            problems.append(f"{loc}, column 'test_id': value {tid!r} duplicates row "
+                            f"{first_row[tid]}; test_id must be unique")
+        else:
+            first_row[tid] = n
+    for i, loc in enumerate(where):
+        ln, lb = values["nose_length_m"][i], values["body_length_m"][i]
+        if ln is not None and lb is not None and ln > lb:
+            j = table.column("nose_length_m")
+            raw = table.rows[i][1][j] if j is not None else repr(ln)
+            problems.append(f"{loc}, column 'nose_length_m': value {raw!r} is longer than "
+                            f"body_length_m {lb!r}; the nose is part of the body, so it "
+                            f"must be <= body_length_m [m]")
+        stones, sd = values["stones"][i], values["stone_diameter_m"][i]
+        if stones == "none" and sd is not None and not math.isnan(sd):
+            j = table.column("stone_diameter_m")
+            problems.append(f"{loc}, column 'stone_diameter_m': value "
+                            f"{table.rows[i][1][j]!r} is given but stones is 'none'; set "
+                            f"stones to one of {', '.join(STONES[1:])} or leave "
+                            f"stone_diameter_m empty")
+    return keys, {"table": table, "where": where, "values": values}
+
+
+# --------------------------------------------------------------------------- soils.csv
+
+def _parse_soils(path: pathlib.Path, problems: list[str]) -> dict[str, dict] | None:
+    """``{soil name: {column: value, "_row": n}}``, in file order."""
+    table = _read_csv(path, problems, "one row per soil")
+    if table is None:
+        return None
+    _check_header(table, _SOIL_BY_NAME, problems)
+    if not table.rows:
+        problems.append(f"{path}: has a header but no data rows (one row per soil)")
+        return None
+    keys = _keys(table, "soil")
+    where = _where(table, "soil", keys)
+    values = {c.name: _parse_column(table, c, where, problems) for c in SOIL_COLUMNS}
+    soils: dict[str, dict] = {}
+    for i, ((n, _), loc, name) in enumerate(zip(table.rows, where, keys)):
+        if name == "":
+            continue
+        if name in soils:
+            problems.append(f"{loc}, column 'soil': value {name!r} duplicates row "
+                            f"{soils[name]['_row']}; soil names must be unique")
+            continue
+        row = {c.name: values[c.name][i] for c in SOIL_COLUMNS}
+        row["_row"] = n
+        phi, k0 = row["phi_deg"], row["K0"]
+        if phi is not None and k0 is not None and math.isnan(phi) and math.isnan(k0):
+            problems.append(f"{loc}, columns 'phi_deg' and 'K0': both are empty; give "
+                            f"phi_deg [deg] (K0 = 1 - sin phi) or K0 [-], needed for the "
+                            f"shaft friction")
+        soils[name] = row
+    return soils
+
+
+def _soil_k0(row: Mapping) -> float:
+    k0, phi = row["K0"], row["phi_deg"]
+    if k0 is not None and not math.isnan(k0):
+        return k0
+    if phi is None or math.isnan(phi):
+        return math.nan
+    return 1.0 - math.sin(math.radians(phi))
+
+
+def _none_if_nan(x: float) -> float | None:
+    return None if x is None or math.isnan(x) else float(x)
+
+
+def _soil_from_row(name: str, row: Mapping, path: pathlib.Path) -> Soil:
+    notes = row["notes"] or ""
+    return Soil(
+        name=name,
+        rho_kgm3=row["rho_kgm3"], E_Pa=row["E_Pa"], nu=row["nu"], mu=row["mu"],
+        Cd=row["Cd"], Cms=row["Cms"],
+        phi_deg=_none_if_nan(row["phi_deg"]), K0=_none_if_nan(row["K0"]),
+        S_number=_none_if_nan(row["S_number"]), cohesion_Pa=row["cohesion_Pa"],
+        source=f"{path} row {row['_row']}" + (f": {notes}" if notes else ""),
+    )
+
+
+def read_soils(path) -> dict[str, Soil]:
+    """Read a campaign's ``soils.csv`` into :class:`~penrisk.parameters.Soil` objects.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The campaign directory, or the ``soils.csv`` file itself.
+
+    Returns
+    -------
+    dict[str, Soil]
+        Soils by name, in file order. A soil without ``Cd`` or ``Cms`` gets
+        ``float('nan')`` there (such a soil cannot be simulated until calibrated); an
+        absent ``phi_deg``, ``K0`` or ``S_number`` is ``None``, an absent ``cohesion_Pa``
+        0. ``source`` names the file and row (and the soil's notes).
+
+    Raises
+    ------
+    CampaignError
+        For every problem in the file, all at once.
+    """
+    path = pathlib.Path(path)
+    soils_path = path / SOILS_CSV if path.is_dir() else path
+    problems: list[str] = []
+    rows = _parse_soils(soils_path, problems)
+    if problems:
+        raise CampaignError(problems)
+    return {name: _soil_from_row(name, row, soils_path) for name, row in rows.items()}
+
+
+# --------------------------------------------------------------------------- series/
+
+def _parse_series(directory: pathlib.Path, test_ids: Sequence[str],
+                  problems: list[str]) -> dict[str, dict[str, np.ndarray]]:
+    out: dict[str, dict[str, np.ndarray]] = {}
+    if not directory.exists():
+        return out
+    if not directory.is_dir():
+        problems.append(f"{directory}: is not a directory; {SERIES_DIR}/ must be a directory "
+                        f"of <test_id>.csv files")
+        return out
+    known_ids = set(test_ids)
+    for entry in sorted(directory.iterdir()):
+        if entry.name.startswith("."):
+            continue
+        if entry.is_dir() or entry.suffix != ".csv":
+            problems.append(f"{entry}: is not a series file; {SERIES_DIR}/ may only hold "
+                            f"<test_id>.csv files")
+            continue
+        tid = entry.stem
+        if tid not in known_ids:
+            problems.append(f"{entry}: no test with test_id {tid!r} in {TESTS_CSV}"
+                            f"{did_you_mean(tid, known_ids)}; series files are named "
+                            f"<test_id>.csv after a test of {TESTS_CSV}")
+            continue
+        table = _read_csv(entry, problems, "a time series")
+        if table is None:
+            continue
+        n_before = len(problems)
+        _check_header(table, _SERIES_BY_NAME, problems)
+        if "t_s" not in table.header:
+            continue
+        if not table.rows:
+            problems.append(f"{entry}: has a header but no data rows (one row per sample)")
+            continue
+        where = _where(table, "test_id", [tid] * len(table.rows))
+        values = {c.name: _parse_column(table, c, where, problems) for c in SERIES_COLUMNS
+                  if c.name in table.header}
+        t = values["t_s"]
+        j = table.column("t_s")
+        for i in range(1, len(t)):
+            if t[i] is not None and t[i - 1] is not None and not t[i] > t[i - 1]:
+                problems.append(f"{where[i]}, column 't_s': value {table.rows[i][1][j]!r} is "
+                                f"not above the previous row's t_s {t[i - 1]!r}; t_s must "
+                                f"increase strictly [s]")
+        if len(problems) == n_before:
+            out[tid] = {name: np.array(v, dtype=np.float64) for name, v in values.items()}
+    return out
+
+
+# --------------------------------------------------------------------------- read
+
+def _attrs(col: _Column) -> dict[str, str]:
+    return {"units": col.units, "long_name": col.long_name}
+
+
+def read_campaign(path) -> xr.Dataset:
+    """Read a drop-test campaign directory into one :class:`xarray.Dataset`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The campaign directory (``tests.csv``, ``soils.csv``, optional ``series/``).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimension ``test`` with coordinate ``test_id`` (indexed: ``ds.sel(test_id="T03")``)
+        and dimension ``time`` for the series. Per test: every ``tests.csv`` column
+        (numbers float64 with NaN where empty, text as str arrays; absent optional inputs
+        filled with their defaults, absent results NaN), ``has_limiter`` (bool; ``f_lim_N``
+        is NaN where False), the soil's parameters ``soil_rho_kgm3``, ``soil_E_Pa``,
+        ``soil_nu``, ``soil_mu``, ``soil_phi_deg``, ``soil_K0`` (computed from phi when not
+        given), ``soil_S_number``, ``soil_cohesion_Pa``, ``soil_Cd``, ``soil_Cms``
+        (NaN where absent) and ``soil_notes``; ``has_series`` (bool) and the series
+        ``series_t_s``, ``series_payload_g``, ``series_nose_g``, ``series_depth_m`` on
+        ``(test, time)``, NaN-padded (``time`` has length 0 when no test has a series).
+        Every variable has ``units`` and ``long_name``; the dataset has ``campaign_path``
+        and ``campaign_name``.
+
+    Raises
+    ------
+    CampaignError
+        Listing every problem found (missing file or column, unknown column, bad or
+        impossible value, duplicate test id, unknown soil, bad series file).
+    """
+    path = pathlib.Path(path)
+    if not path.is_dir():
+        raise CampaignError(f"{path}: campaign directory does not exist (it should hold "
+                            f"{TESTS_CSV}, {SOILS_CSV} and optionally {SERIES_DIR}/)")
+    problems: list[str] = []
+    tests = _parse_tests(path / TESTS_CSV, problems)
+    soils = _parse_soils(path / SOILS_CSV, problems)
+    series: dict = {}
+    if tests is not None:
+        keys, parsed = tests
+        values = parsed["values"]
+        if soils is not None:
+            names = list(soils)
+            for loc, name in zip(parsed["where"], values["soil"]):
+                if name is not None and name not in soils:
+                    problems.append(f"{loc}, column 'soil': value {name!r} is not a soil of "
+                                    f"{path / SOILS_CSV}{did_you_mean(name, names)}; "
+                                    f"{SOILS_CSV} has: {', '.join(names)}")
+        series = _parse_series(path / SERIES_DIR, [k for k in keys if k], problems)
+    if problems:
+        raise CampaignError(problems)
+    return _build_dataset(path, keys, values, soils, series)
+
+
+def _build_dataset(path, keys, values, soils, series) -> xr.Dataset:
+    n_test = len(keys)
+    data: dict[str, tuple] = {}
+    for col in TEST_COLUMNS:
+        if col.name == "test_id":
+            continue
+        dtype = str if col.kind in ("text", "stones") else np.float64
+        data[col.name] = ("test", np.array(values[col.name], dtype=dtype), _attrs(col))
+        if col.name == "f_lim_N":
+            data["has_limiter"] = ("test", np.array(values["has_limiter"], dtype=bool),
+                                   {"units": "", "long_name": "the test had a load limiter "
+                                    "(False: rigid payload, f_lim_N is NaN)"})
+    for col in SOIL_COLUMNS:
+        if col.name == "soil":
+            continue
+        if col.name == "notes":
+            arr = np.array([soils[s]["notes"] for s in values["soil"]], dtype=str)
+            data["soil_notes"] = ("test", arr, {"units": "", "long_name": "soil notes"})
+            continue
+        getter = _soil_k0 if col.name == "K0" else (lambda row, c=col.name: row[c])
+        arr = np.array([getter(soils[s]) for s in values["soil"]], dtype=np.float64)
+        data[f"soil_{col.name}"] = ("test", arr, _attrs(col))
+
+    n_time = max((len(s["t_s"]) for s in series.values()), default=0)
+    data["has_series"] = ("test", np.array([k in series for k in keys], dtype=bool),
+                          {"units": "", "long_name": f"the test has a {SERIES_DIR}/<test_id>.csv "
+                           "time series"})
+    for col in SERIES_COLUMNS:
+        arr = np.full((n_test, n_time), np.nan)
+        for i, k in enumerate(keys):
+            if k in series and col.name in series[k]:
+                v = series[k][col.name]
+                arr[i, :len(v)] = v
+        attrs = _attrs(col)
+        attrs["long_name"] = f"time series: {col.long_name} (NaN-padded)"
+        data[f"series_{col.name}"] = (("test", "time"), arr, attrs)
+
+    test_id_attrs = _attrs(_TEST_BY_NAME["test_id"])
+    ds = xr.Dataset(
+        data_vars=data,
+        coords={"test_id": ("test", np.array(keys, dtype=str), test_id_attrs)},
+        attrs={"campaign_path": str(path.resolve()), "campaign_name": path.resolve().name,
+               "format": f"penrisk drop-test campaign ({TESTS_CSV}, {SOILS_CSV}, "
+                         f"{SERIES_DIR}/<test_id>.csv)"},
+    )
+    return ds.set_xindex("test_id")
+
+
+# --------------------------------------------------------------------------- impacts
+
+def _soil_from_dataset(ds: xr.Dataset, i: int, name: str) -> Soil:
+    def f(var):
+        return float(ds[var].values[i])
+    return Soil(
+        name=name, rho_kgm3=f("soil_rho_kgm3"), E_Pa=f("soil_E_Pa"), nu=f("soil_nu"),
+        mu=f("soil_mu"), Cd=f("soil_Cd"), Cms=f("soil_Cms"),
+        phi_deg=_none_if_nan(f("soil_phi_deg")), K0=f("soil_K0"),
+        S_number=_none_if_nan(f("soil_S_number")), cohesion_Pa=f("soil_cohesion_Pa"),
+        source=f"campaign {ds.attrs.get('campaign_name', '?')}, {SOILS_CSV}",
+    )
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def tangent_ogive_radius_m(diameter_m: float, nose_length_m: float) -> float:
+    """Ogive radius ``R_n = (r^2 + L_n^2) / (2 r)`` of a tangent ogive [m], ``r = D/2``.
+
+    For the lab probe (D = 0.2 m, L_n = 0.28 m) this gives Table 1's 0.442 m.
+    """
+    r = diameter_m / 2.0
+    return (r * r + nose_length_m * nose_length_m) / (2.0 * r)
+
+
+def campaign_impacts(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None,
+                     solver: Solver | None = None) -> list[Impact]:
+    """One :class:`~penrisk.parameters.Impact` per test of a campaign, in test order.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A campaign, as :func:`read_campaign` returns it.
+    soils : mapping of str to Soil, optional
+        Soils that replace the campaign's own (e.g. calibrated ones), by soil name; a soil
+        not in it is built from the dataset's ``soil_*`` variables.
+    solver : Solver, optional
+        Integration settings for every impact (default :class:`Solver()`).
+
+    Returns
+    -------
+    list of Impact
+        The probe is built from the per-test columns (masses, D, L_body, L_n, gravity;
+        ogive radius from the tangent-ogive geometry, :func:`tangent_ogive_radius_m`),
+        with ``LoadLimiter(f_lim_N, k_ll_Npm, stroke_mm / 1000)`` or ``None`` where
+        ``has_limiter`` is False. Probe ``name`` is the test id.
+
+    Raises
+    ------
+    CampaignError
+        If a test's soil has no ``Cd`` or ``Cms`` (naming the soil and its tests), or an
+        impact is physically impossible.
+    """
+    solver = Solver() if solver is None else solver
+    soils = {} if soils is None else dict(soils)
+    where = ds.attrs.get("campaign_path", "the campaign")
+    ids = [str(t) for t in ds["test_id"].values]
+    lacking: dict[str, tuple[list[str], list[str]]] = {}
+    problems: list[str] = []
+    impacts: list[Impact] = []
+
+    def f(var, i):
+        return float(ds[var].values[i])
+
+    for i, tid in enumerate(ids):
+        name = str(ds["soil"].values[i])
+        soil = soils[name] if name in soils else _soil_from_dataset(ds, i, name)
+        missing = [c for c in ("Cd", "Cms") if not _finite(getattr(soil, c))]
+        if missing:
+            lacking.setdefault(name, (missing, []))[1].append(tid)
+            continue
+        limiter = None
+        if bool(ds["has_limiter"].values[i]):
+            limiter = LoadLimiter(f_lim_N=f("f_lim_N", i), k_ll_Npm=f("k_ll_Npm", i),
+                                  stroke_m=f("stroke_mm", i) / 1e3)
+        d, ln = f("diameter_m", i), f("nose_length_m", i)
+        probe = Probe(
+            m_prim_kg=f("m_prim_kg", i), m_payload_kg=f("m_payload_kg", i), diameter_m=d,
+            body_length_m=f("body_length_m", i), nose_length_m=ln,
+            ogive_radius_m=tangent_ogive_radius_m(d, ln), limiter=limiter,
+            gravity_mps2=f("gravity_mps2", i), name=tid,
+            source=f"campaign {ds.attrs.get('campaign_name', '?')}, test {tid}",
+        )
+        impact = Impact(probe=probe, soil=soil, v0_mps=f("v0_mps", i), solver=solver)
+        try:
+            impact.validate()
+        except ParameterError as exc:
+            problems.append(f"{where}: test {tid!r}: {exc}")
+            continue
+        impacts.append(impact)
+    for name, (missing, tids) in lacking.items():
+        what = " and ".join(missing)
+        problems.append(
+            f"soil {name!r} (tests {', '.join(tids)}) has no {what} in {where}/{SOILS_CSV}: "
+            f"add Cd and Cms to {SOILS_CSV}, or run calibrate (penrisk calibrate) to fit "
+            f"them to the measurements")
+    if problems:
+        raise CampaignError(problems)
+    return impacts
+
+
+# --------------------------------------------------------------------------- write
+
+def _fmt(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return "" if math.isnan(value) else repr(float(value))
+    return str(value)
+
+
+def _write_rows(path: pathlib.Path, rows: Sequence[Mapping]) -> None:
+    header: list[str] = []
+    for row in rows:
+        header.extend(k for k in row if k not in header)
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(header)
+        for row in rows:
+            w.writerow([_fmt(row.get(k)) for k in header])
+
+
+def _soil_row(name: str, soil: Soil | Mapping) -> dict:
+    if isinstance(soil, Soil):
+        return {"soil": name, "rho_kgm3": soil.rho_kgm3, "E_Pa": soil.E_Pa, "nu": soil.nu,
+                "mu": soil.mu, "phi_deg": soil.phi_deg, "K0": soil.K0,
+                "S_number": soil.S_number, "cohesion_Pa": soil.cohesion_Pa, "Cd": soil.Cd,
+                "Cms": soil.Cms, "notes": soil.source}
+    return {"soil": name, **{k: v for k, v in soil.items() if k != "soil"}}
+
+
+def _rows_from_dataset(ds: xr.Dataset):
+    ids = [str(t) for t in ds["test_id"].values]
+    tests = []
+    for i, tid in enumerate(ids):
+        row: dict = {}
+        for col in TEST_COLUMNS:
+            if col.name == "test_id":
+                row["test_id"] = tid
+                continue
+            v = ds[col.name].values[i]
+            row[col.name] = str(v) if col.kind in ("text", "stones") else float(v)
+            if col.name == "f_lim_N" and not bool(ds["has_limiter"].values[i]):
+                row[col.name] = "none"
+        tests.append(row)
+    soils: dict[str, dict] = {}
+    for i, name in enumerate(str(s) for s in ds["soil"].values):
+        if name in soils:
+            continue
+        row = {"soil": name}
+        for col in SOIL_COLUMNS[1:]:
+            if col.name == "notes":
+                row["notes"] = str(ds["soil_notes"].values[i]) if "soil_notes" in ds else ""
+            else:
+                row[col.name] = float(ds[f"soil_{col.name}"].values[i])
+        phi = row["phi_deg"]
+        if not math.isnan(phi) and row["K0"] == 1.0 - math.sin(math.radians(phi)):
+            row["K0"] = math.nan  # computed from phi, not given: keep it so on re-reading
+        soils[name] = row
+    series: dict[str, dict[str, np.ndarray]] = {}
+    if "series_t_s" in ds:
+        for i, tid in enumerate(ids):
+            t = ds["series_t_s"].values[i]
+            n = int(np.count_nonzero(np.isfinite(t)))
+            if n == 0:
+                continue
+            cols = {"t_s": t[:n]}
+            for name in SERIES_SIGNALS:
+                var = f"series_{name}"
+                if var in ds and np.any(np.isfinite(ds[var].values[i, :n])):
+                    cols[name] = ds[var].values[i, :n]
+            series[tid] = cols
+    return tests, list(soils.values()), series
+
+
+def write_campaign(ds_or_table, path, *, soils: Mapping[str, Soil] | None = None,
+                   overwrite: bool = False) -> pathlib.Path:
+    """Write a campaign directory (``tests.csv``, ``soils.csv``, ``series/``).
+
+    Parameters
+    ----------
+    ds_or_table : xarray.Dataset or mapping
+        A dataset as :func:`read_campaign` returns it (``read -> write -> read`` gives an
+        equal dataset), or a table: a mapping with ``"tests"`` (a list of row dicts, column
+        name -> value; ``None``/NaN for an empty cell, ``"none"`` for no limiter),
+        ``"soils"`` (a list of row dicts with a ``"soil"`` key, or a mapping of soil name to
+        :class:`~penrisk.parameters.Soil`) and optionally ``"series"`` (test id -> mapping
+        of ``t_s``, ``payload_g``, ... to 1-D arrays).
+    path : str or path-like
+        The campaign directory; created if missing.
+    soils : mapping of str to Soil, optional
+        Write these soils to ``soils.csv`` instead of the dataset's or table's own.
+    overwrite : bool
+        Replace an existing campaign there (its ``series/*.csv`` are deleted first).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``. What was written is read back with :func:`read_campaign`, so a table
+        that makes an invalid campaign raises :class:`CampaignError`.
+    """
+    path = pathlib.Path(path)
+    if isinstance(ds_or_table, xr.Dataset):
+        tests, soil_rows, series = _rows_from_dataset(ds_or_table)
+    elif isinstance(ds_or_table, Mapping):
+        unknown = set(ds_or_table) - {"tests", "soils", "series"}
+        if unknown or "tests" not in ds_or_table or ("soils" not in ds_or_table and soils is None):
+            raise CampaignError(f"write_campaign: a table is a mapping with keys 'tests', "
+                                f"'soils' and optionally 'series'; got {sorted(ds_or_table)}")
+        tests = [dict(r) for r in ds_or_table["tests"]]
+        given = ds_or_table.get("soils", {})
+        soil_rows = ([_soil_row(k, v) for k, v in given.items()] if isinstance(given, Mapping)
+                     else [dict(r) for r in given])
+        series = {str(k): dict(v) for k, v in ds_or_table.get("series", {}).items()}
+    else:
+        raise CampaignError(f"write_campaign: expected an xarray.Dataset or a table mapping, "
+                            f"got {type(ds_or_table).__name__}")
+    if soils is not None:
+        soil_rows = [_soil_row(k, v) for k, v in soils.items()]
+    for tid in series:
+        if tid in ("", ".", "..") or "/" in tid or "\\" in tid:
+            raise CampaignError(f"write_campaign: test_id {tid!r} cannot name a series file "
+                                f"{SERIES_DIR}/<test_id>.csv")
+
+    series_dir = path / SERIES_DIR
+    existing = [p for p in (path / TESTS_CSV, path / SOILS_CSV) if p.exists()]
+    old_series = sorted(series_dir.glob("*.csv")) if series_dir.is_dir() else []
+    if (existing or old_series) and not overwrite:
+        found = ", ".join(p.name for p in existing + old_series)
+        raise CampaignError(f"{path}: already holds a campaign ({found}); pass "
+                            f"overwrite=True to replace it")
+    path.mkdir(parents=True, exist_ok=True)
+    for p in old_series:
+        p.unlink()
+    _write_rows(path / TESTS_CSV, tests)
+    _write_rows(path / SOILS_CSV, soil_rows)
+    if series:
+        series_dir.mkdir(exist_ok=True)
+        for tid, cols in series.items():
+            arrays = {k: np.asarray(v, dtype=np.float64) for k, v in cols.items()}
+            n = max(len(a) for a in arrays.values())
+            rows = [{k: (float(a[j]) if j < len(a) else None) for k, a in arrays.items()}
+                    for j in range(n)]
+            _write_rows(series_dir / f"{tid}.csv", rows)
+    read_campaign(path)
+    return path
+
+
+# --------------------------------------------------------------------------- shipped data
+
+def shipped_campaign_names() -> list[str]:
+    """Names of the campaigns shipped in ``penrisk/data/campaigns/``."""
+    root = importlib.resources.files("penrisk") / "data" / "campaigns"
+    return sorted(p.name for p in root.iterdir()
+                  if p.is_dir() and not p.name.startswith(("_", ".")))
+
+
+def shipped_campaign_path(name: str = "paper-table5") -> pathlib.Path:
+    """The directory of a campaign shipped with penrisk (package data).
+
+    Parameters
+    ----------
+    name : str
+        The campaign's name; ``"paper-table5"`` is the reference paper's Table 5.
+
+    Returns
+    -------
+    pathlib.Path
+        Its directory, ready for :func:`read_campaign`.
+    """
+    root = importlib.resources.files("penrisk") / "data" / "campaigns"
+    candidate = root / name
+    if not candidate.is_dir():
+        names = shipped_campaign_names()
+        raise CampaignError(f"no shipped campaign {name!r}{did_you_mean(name, names)}; "
+                            f"shipped campaigns: {', '.join(names)}")
+    if not isinstance(candidate, pathlib.Path):
+        raise CampaignError(f"shipped campaign {name!r} is inside an archive ({candidate}); "
+                            f"install penrisk unzipped to read it")
+    return candidate
