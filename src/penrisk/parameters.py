@@ -7,6 +7,7 @@ packs them into the flat float64 rows the compiled kernel reads.
 
 from __future__ import annotations
 
+from penrisk.errors import InputError
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -17,7 +18,7 @@ G_MARS = 3.73
 """Mars surface gravity [m/s^2] (the reference paper's value)."""
 
 
-class ParameterError(ValueError):
+class ParameterError(InputError):
     """A parameter is missing, unknown or physically impossible; the message names it."""
 
 

@@ -8,6 +8,7 @@ stiff term of the model is checked against its bound, per impact row, before any
 
 from __future__ import annotations
 
+from penrisk.errors import InputError
 import numpy as np
 
 from penrisk.core.forces import FRICTION_BAND_MPS
@@ -21,7 +22,7 @@ DAMPER_BOUND = 2.5127  # real root of 1 + z + z^2/2 + z^3/6 = -1
 SAFETY = 0.5  # the suggested step sits at half the stability limit
 
 
-class StepSizeError(ValueError):
+class StepSizeError(InputError):
     """The step is too large for a term of the model to be integrated stably."""
 
 

@@ -11,6 +11,7 @@ it depends on, so a second start loads machine code instead of compiling.
 
 from __future__ import annotations
 
+from penrisk.errors import InputError
 import hashlib
 import importlib.util
 import inspect
@@ -27,7 +28,7 @@ _BLOCK_START = "# >>> effect hooks"
 _BLOCK_END = "# <<< effect hooks"
 
 
-class EffectError(ValueError):
+class EffectError(InputError):
     """An effect is unknown, badly declared, or does not compile."""
 
 

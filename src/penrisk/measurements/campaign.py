@@ -32,6 +32,7 @@ test id or soil name, the column, the offending value and what would be valid.
 
 from __future__ import annotations
 
+from penrisk.errors import InputError
 import csv
 import importlib.resources
 import math
@@ -61,7 +62,7 @@ SERIES_SIGNALS = ("payload_g", "nose_g", "depth_m")
 """The signal columns a ``series/<test_id>.csv`` may hold besides ``t_s``."""
 
 
-class CampaignError(ValueError):
+class CampaignError(InputError):
     """A campaign directory is missing, malformed or physically impossible.
 
     ``problems`` lists every problem found; the message is the one problem, or all of them.

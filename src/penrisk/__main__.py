@@ -1,0 +1,5 @@
+import sys
+
+from penrisk.cli import main
+
+sys.exit(main())

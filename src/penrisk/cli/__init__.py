@@ -1,0 +1,68 @@
+"""The ``penrisk`` console command: thin subcommands over functions a notebook can import.
+
+Each subcommand is a module here with ``HELP`` (one line), ``DESCRIPTION``,
+``configure(parser)`` and ``run(args) -> int``.  Modules import their heavy libraries
+(numba, xarray, matplotlib) inside ``run``, so ``penrisk --help`` and a warm start stay fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from penrisk.errors import InputError
+
+COMMANDS = {
+    "simulate": "penrisk.cli.simulate",
+    "presets": "penrisk.cli.presets",
+    "compare": "penrisk.cli.compare",
+    "bench": "penrisk.cli.bench",
+}
+
+
+class CLIError(InputError):
+    """A user error: printed as ``penrisk: error: ...`` with exit status 2, no traceback."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="penrisk",
+        description="Landing risk for planetary penetrator probes: simulate impacts with the "
+                    "semi-empirical two-body model, hold it against drop tests, and run "
+                    "Monte Carlo campaigns.",
+    )
+    from penrisk import __version__
+    parser.add_argument("--version", action="version", version=f"penrisk {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, modname in COMMANDS.items():
+        module = importlib.import_module(modname)
+        p = sub.add_parser(name, help=module.HELP, description=module.DESCRIPTION,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        module.configure(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except InputError as exc:
+        # Every error penrisk raises for bad input says what is wrong and what would be
+        # valid; a traceback would only hide that.  Anything else is a bug: let it show.
+        print(f"penrisk {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        # `penrisk presets | head`: the reader left; stop quietly like other Unix tools.
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except KeyboardInterrupt:
+        print(f"penrisk {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

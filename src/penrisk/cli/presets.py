@@ -1,0 +1,60 @@
+"""``penrisk presets``: every shipped probe and soil, with its values and source."""
+
+from __future__ import annotations
+
+HELP = "list the shipped probes and soils with their values and sources"
+DESCRIPTION = """\
+List every shipped probe and soil preset with all of its parameters (SI units in the
+names) and where each value comes from.  Any value can be overridden in `penrisk simulate`
+with --set section.field=VALUE, e.g. --set soil.Cms=25 or --set limiter.f_lim_N=3310.
+"""
+
+
+def configure(p):
+    p.add_argument("--json", metavar="FILE", help="write the presets as JSON")
+
+
+def run(args) -> int:
+    import dataclasses
+
+    from penrisk.io.files import write_json
+    from penrisk.presets import PROBES, SOILS
+
+    blob = {"probes": {}, "soils": {}}
+    print("PROBES (--probe NAME; override with --set probe.FIELD=... / limiter.FIELD=...)")
+    for name, probe in PROBES.items():
+        d = dataclasses.asdict(probe)
+        blob["probes"][name] = d
+        print(f"\n  {name}: {probe.source}")
+        for k, v in d.items():
+            if k in ("name", "source"):
+                continue
+            if k == "limiter":
+                if v is None:
+                    print("    limiter              none (rigid payload)")
+                    continue
+                for lk, lv in v.items():
+                    shown = lv if lv is not None else f"{probe.limiter.k_stop:g} (50 k_LL)"
+                    print(f"    limiter.{lk:<13}{_fmt(shown)}")
+            else:
+                print(f"    {k:<21}{_fmt(v)}")
+    print("\nSOILS (--soil NAME; override with --set soil.FIELD=...)")
+    for name, soil in SOILS.items():
+        d = dataclasses.asdict(soil)
+        blob["soils"][name] = d
+        print(f"\n  {name}: {soil.source}")
+        for k, v in d.items():
+            if k in ("name", "source"):
+                continue
+            if k == "K0" and v is None:
+                v = f"{soil.k0:.4g} (1 - sin phi)"
+            print(f"    {k:<21}{_fmt(v)}")
+    if args.json:
+        write_json(blob, args.json)
+    return 0
+
+
+def _fmt(v):
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return "-" if v is None else str(v)

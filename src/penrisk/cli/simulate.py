@@ -1,0 +1,104 @@
+"""``penrisk simulate``: one impact, printed, plotted and written as a time series."""
+
+from __future__ import annotations
+
+HELP = "simulate one impact and look at it"
+DESCRIPTION = """\
+Simulate one vertical impact with the baseline model (shared/MODEL.md) and print depth,
+payload and nose peak g, limiter crush, bottoming, stop time and the other outputs.
+
+Parameters come from presets (--probe, --soil), then a TOML file (--config), then
+--set KEY=VALUE overrides by dotted name, then --v0.  Keys: probe.<field>,
+limiter.<field> (or limiter=none for a rigid payload), soil.<field>, impact.v0_mps,
+impact.gravity_mps2, solver.dt_s, solver.t_max_s; `penrisk presets` lists the fields.
+
+examples:
+  penrisk simulate --probe lab --soil wf34 --v0 9.6 --plot impact.png --trace impact.nc
+  penrisk simulate --probe lab --soil wf34 --v0 9.6 --set limiter.f_lim_N=3310
+  penrisk simulate --probe mml --soil mars-dem --v0 50 --effect nose_ogive
+"""
+
+
+def configure(p):
+    p.add_argument("--probe", help="probe preset (default: lab; see `penrisk presets`)")
+    p.add_argument("--soil", help="soil preset (default: wf34)")
+    p.add_argument("--v0", type=float, metavar="M/S", help="impact velocity [m/s]")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a parameter by dotted name, e.g. limiter.f_lim_N=3310 "
+                        "(repeatable)")
+    p.add_argument("--config", metavar="FILE.toml", help="TOML file of parameters")
+    p.add_argument("--effect", dest="effects", action="append", default=[], metavar="NAME",
+                   help="switch a named effect on (repeatable); default: the baseline")
+    p.add_argument("--plot", metavar="FILE.png", help="draw depth, velocity, forces and "
+                                                      "accelerometers over time")
+    p.add_argument("--trace", metavar="FILE.nc", help="write the time series (netCDF)")
+    p.add_argument("--json", metavar="FILE", help="write the outputs as JSON")
+
+
+def run(args) -> int:
+    from penrisk.config import build_impact, parse_set
+    from penrisk.effects.registry import Model
+    from penrisk.io.files import write_json, write_netcdf
+    from penrisk.simulate import simulate
+
+    impact = build_impact(args.probe, args.soil, args.v0, parse_set(args.sets), args.config)
+    model = Model(args.effects)
+    _check_outputs(args.plot, args.trace, args.json)
+    want_trace = bool(args.plot or args.trace)
+    result = simulate(impact, model=model, trace=want_trace)
+    title = (f"{impact.probe.name} on {impact.soil.name} at {impact.v0_mps:g} m/s, "
+             f"g = {impact.gravity:g} m/s^2, model {model.name}")
+    print(title)
+    print(result.summary())
+    if args.trace:
+        write_netcdf(_trace_with_outputs(result, impact, model), args.trace)
+        print(f"trace written to {args.trace}")
+    if args.plot:
+        from penrisk.plotting.impact import plot_impact
+        plot_impact(result, args.plot, title=title)
+        print(f"plot written to {args.plot}")
+    if args.json:
+        write_json(_outputs(result), args.json)
+        print(f"outputs written to {args.json}")
+    return 0
+
+
+def _check_outputs(*paths):
+    # Fail before computing, not after: a typo in a directory name costs nothing then.
+    from pathlib import Path
+
+    from penrisk.cli import CLIError
+    for p in paths:
+        if p and not Path(p).resolve().parent.is_dir():
+            raise CLIError(f"cannot write {p}: directory {Path(p).resolve().parent} does not exist")
+
+
+def _outputs(result) -> dict:
+    import dataclasses
+    return {k: v for k, v in dataclasses.asdict(result).items() if k != "trace"}
+
+
+def _trace_with_outputs(result, impact, model):
+    """The trace plus the scalar outputs (0-d variables) and the inputs (attributes)."""
+    import dataclasses
+
+    from penrisk import __version__
+    from penrisk.simulate import OUTPUT_UNITS
+
+    ds = result.trace.copy()
+    for name, value in _outputs(result).items():
+        units, long_name = OUTPUT_UNITS[name]
+        ds[name] = ((), int(value) if isinstance(value, bool) else value,
+                    {"units": units, "long_name": long_name})
+    flat = {"penrisk_version": __version__, "model": model.name, "v0_mps": impact.v0_mps,
+            "gravity_mps2": impact.gravity, "dt_s": impact.solver.dt_s}
+    for prefix, obj in (("probe", impact.probe), ("limiter", impact.probe.limiter),
+                        ("soil", impact.soil)):
+        if obj is None:
+            flat[prefix] = "none"
+            continue
+        for k, v in dataclasses.asdict(obj).items():
+            if isinstance(v, (int, float, str)) and not isinstance(v, bool) and k != "limiter":
+                flat[f"{prefix}.{k}"] = v
+    ds.attrs.update(flat)
+    return ds

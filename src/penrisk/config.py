@@ -1,0 +1,189 @@
+"""Building an :class:`~penrisk.parameters.Impact` from presets, a TOML file and overrides.
+
+Precedence, lowest first: the presets, the TOML file, ``--set KEY=VALUE`` overrides, then
+explicit arguments (``--v0``).  Keys are dotted names of the dataclass fields:
+
+- ``probe.<field>`` (``probe.m_prim_kg``), ``limiter.<field>`` (``limiter.f_lim_N``) or
+  ``limiter=none`` for a rigid payload, ``soil.<field>`` (``soil.Cms``),
+  ``impact.v0_mps``, ``impact.gravity_mps2``, ``solver.dt_s``, ``solver.t_max_s``;
+- ``probe.preset`` / ``soil.preset`` choose the preset the rest modifies.
+
+A TOML file uses the same names as tables::
+
+    [probe]
+    preset = "lab"
+    [limiter]
+    f_lim_N = 3310.0
+    [soil]
+    preset = "wf34"
+    Cms = 25.0
+    [impact]
+    v0_mps = 9.6
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+from penrisk._util import did_you_mean
+from penrisk.parameters import Impact, LoadLimiter, ParameterError, Probe, Soil, Solver
+from penrisk.presets import get_probe, get_soil
+
+SECTIONS = {
+    "probe": Probe,
+    "limiter": LoadLimiter,
+    "soil": Soil,
+    "impact": None,
+    "solver": Solver,
+}
+_IMPACT_KEYS = ("v0_mps", "gravity_mps2")
+_NOT_SETTABLE = {"probe": {"limiter"}, "soil": set(), "limiter": set(), "solver": set()}
+
+
+def settable_keys() -> list[str]:
+    """Every dotted key ``--set`` and TOML files accept."""
+    keys = ["probe.preset", "soil.preset", "limiter"]
+    for section, cls in SECTIONS.items():
+        if cls is None:
+            keys += [f"impact.{k}" for k in _IMPACT_KEYS]
+        else:
+            keys += [f"{section}.{f.name}" for f in dataclasses.fields(cls)
+                     if f.name not in _NOT_SETTABLE[section]]
+    return keys
+
+
+def parse_set(items: Iterable[str]) -> dict[str, object]:
+    """``["limiter.f_lim_N=3310", "limiter=none"]`` -> ``{"limiter.f_lim_N": 3310.0, ...}``."""
+    out: dict[str, object] = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(f"--set {item!r}: expected KEY=VALUE, e.g. limiter.f_lim_N=3310")
+        key, raw = (s.strip() for s in item.split("=", 1))
+        out[key] = _parse_value(key, raw)
+    return out
+
+
+def _parse_value(key: str, raw: str):
+    if raw.lower() in ("none", "null"):
+        return None
+    try:
+        return float(raw)
+    except ValueError:
+        return raw
+
+
+def load_toml(path: str | Path) -> dict[str, object]:
+    """Flatten a TOML config into dotted keys, naming the file in every error."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python < 3.11
+        import tomli as tomllib
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"config file {path} does not exist")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"config file {path}: not valid TOML: {exc}") from None
+    flat: dict[str, object] = {}
+    for section, value in data.items():
+        if isinstance(value, Mapping):
+            for k, v in value.items():
+                flat[f"{section}.{k}"] = v
+        else:
+            flat[section] = value
+    try:
+        _check_keys(flat)
+    except ParameterError as exc:
+        raise ParameterError(f"config file {path}: {exc}") from None
+    return flat
+
+
+def _check_keys(values: Mapping[str, object]) -> None:
+    valid = settable_keys()
+    for key in values:
+        if key not in valid:
+            raise ParameterError(f"unknown key {key!r}{did_you_mean(key, valid)}; valid keys: "
+                                 f"{', '.join(valid)}")
+
+
+def build_impact(probe: str | None = None, soil: str | None = None, v0_mps: float | None = None,
+                 sets: Mapping[str, object] | None = None,
+                 config_file: str | Path | None = None) -> Impact:
+    """An :class:`Impact` from presets, an optional TOML file and dotted overrides."""
+    values: dict[str, object] = {}
+    if config_file is not None:
+        values.update(load_toml(config_file))
+    sets = dict(sets or {})
+    _check_keys(sets)
+    values.update(sets)
+    if probe is not None:
+        values["probe.preset"] = probe
+    if soil is not None:
+        values["soil.preset"] = soil
+    if v0_mps is not None:
+        values["impact.v0_mps"] = v0_mps
+
+    base_probe = get_probe(str(values.pop("probe.preset", "lab")))
+    base_soil = get_soil(str(values.pop("soil.preset", "wf34")))
+    groups: dict[str, dict[str, object]] = {s: {} for s in SECTIONS}
+    limiter_none = False
+    for key, value in values.items():
+        if key == "limiter":
+            if value is not None:
+                raise ParameterError(f"limiter = {value!r}: the only value for the whole limiter "
+                                     "is 'none' (a rigid payload); set its fields as limiter.f_lim_N=...")
+            limiter_none = True
+            continue
+        section, name = key.split(".", 1)
+        groups[section][name] = value
+
+    limiter = base_probe.limiter
+    if limiter_none:
+        if groups["limiter"]:
+            raise ParameterError("limiter=none together with limiter.* settings: choose one")
+        limiter = None
+    elif groups["limiter"]:
+        if limiter is None:
+            limiter = LoadLimiter(**_typed(LoadLimiter, groups["limiter"], "limiter"))
+        else:
+            limiter = dataclasses.replace(limiter, **_typed(LoadLimiter, groups["limiter"], "limiter"))
+    probe_obj = dataclasses.replace(base_probe, limiter=limiter,
+                                    **_typed(Probe, groups["probe"], "probe"))
+    soil_obj = dataclasses.replace(base_soil, **_typed(Soil, groups["soil"], "soil"))
+    solver = Solver(**_typed(Solver, groups["solver"], "solver"))
+    imp = groups["impact"]
+    if "v0_mps" not in imp:
+        raise ParameterError("no impact velocity: give --v0 M/S, --set impact.v0_mps=..., or "
+                             "[impact] v0_mps in the config file")
+    impact = Impact(probe_obj, soil_obj, v0_mps=_number("impact.v0_mps", imp["v0_mps"]),
+                    gravity_mps2=(None if imp.get("gravity_mps2") is None
+                                  else _number("impact.gravity_mps2", imp["gravity_mps2"])),
+                    solver=solver)
+    impact.validate()
+    return impact
+
+
+def _typed(cls, values: Mapping[str, object], section: str) -> dict[str, object]:
+    """Coerce values to the field types of ``cls`` (numbers stay numbers, names stay text)."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    out = {}
+    for name, value in values.items():
+        if fields[name].type in ("str", str):
+            out[name] = str(value)
+        elif value is None:
+            out[name] = None
+        else:
+            out[name] = _number(f"{section}.{name}", value)
+    return out
+
+
+def _number(key: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{key} = {value!r} is not a number") from None
+    return float(value)

@@ -1,0 +1,1 @@
+"""Figures: each function takes results and a path, and writes a PNG atomically."""

@@ -1,0 +1,70 @@
+"""The picture of one impact: depth, velocities, forces and the accelerometers over time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from penrisk.io.files import atomic_path
+
+
+def plot_impact(result, path: str | Path, title: str = "") -> None:
+    """Four stacked panels sharing the time axis [ms], written to ``path`` (PNG).
+
+    Parameters
+    ----------
+    result : :class:`penrisk.simulate.ImpactResult` with a ``trace``
+    path : output file
+    title : first line of the figure title
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tr = result.trace
+    if tr is None:
+        raise ValueError("plot_impact needs the impact's trace: simulate(..., trace=True)")
+    t_ms = tr.time.values * 1e3
+    fig, axes = plt.subplots(4, 1, figsize=(9, 11), sharex=True, constrained_layout=True)
+
+    ax = axes[0]
+    ax.plot(t_ms, tr.z_m.values, label="nose tip depth z")
+    ax.plot(t_ms, tr.y_m.values, "--", label="payload position y")
+    ax.axhline(result.depth_m, color="k", lw=0.8, ls=":")
+    ax.annotate(f"depth {result.depth_m:.3f} m", (t_ms[-1], result.depth_m),
+                ha="right", va="bottom", fontsize=9)
+    ax.invert_yaxis()
+    ax.set_ylabel("depth below surface [m]")
+    ax.legend(loc="lower left", fontsize=9)
+
+    ax = axes[1]
+    ax.plot(t_ms, tr.v_mps.values, label="primary v")
+    ax.plot(t_ms, tr.u_mps.values, "--", label="payload u")
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_ylabel("velocity, down [m/s]")
+    ax.legend(fontsize=9)
+
+    ax = axes[2]
+    for name, label in (("F_ms_N", "bearing F_ms"), ("F_dd_N", "drag F_dd"),
+                        ("F_fr_N", "friction F_fr"), ("F_LL_N", "load limiter F_LL")):
+        ax.plot(t_ms, tr[name].values / 1e3, label=label)
+    if abs(tr.F_eff_N.values).max() > 0:
+        ax.plot(t_ms, tr.F_eff_N.values / 1e3, label="effects")
+    ax.set_ylabel("force [kN]")
+    ax.legend(fontsize=9, ncol=2)
+
+    ax = axes[3]
+    ax.plot(t_ms, tr.nose_g.values, label=f"nose (peak {result.nose_peak_g:.1f} g)")
+    ax.plot(t_ms, tr.payload_g.values, label=f"payload (peak {result.payload_peak_g:.1f} g)")
+    ax.set_ylabel("deceleration [g]")
+    ax.set_xlabel("time since impact [ms]")
+    ax.legend(fontsize=9)
+
+    flags = [f for f in ("bottomed", "timed_out", "diverged") if getattr(result, f)]
+    fig.suptitle(f"{title}\ndepth {result.depth_m:.3f} m, payload {result.payload_peak_g:.1f} g, "
+                 f"crush {result.crush_m * 1e3:.1f} mm" + (f" [{', '.join(flags)}]" if flags else ""))
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)

@@ -1,0 +1,37 @@
+"""The kernel compiles once per model variant and is then loaded from the disk cache."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+SCRIPT = """
+import json, sys, time
+t0 = time.perf_counter()
+import penrisk
+from penrisk.presets import LAB, WF34
+model = penrisk.Model(sys.argv[1:])
+penrisk.simulate(penrisk.Impact(LAB, WF34, 9.6), model=model, trace=False)
+k = model.kernel.run_batch
+print(json.dumps({"hits": sum(k.stats.cache_hits.values()),
+                  "misses": sum(k.stats.cache_misses.values()),
+                  "seconds": time.perf_counter() - t0}))
+"""
+
+
+def _run(env, *effects):
+    out = subprocess.run([sys.executable, "-c", SCRIPT, *effects], env=env, check=True,
+                         capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("effects", [(), ("depth_hardening",)], ids=["baseline", "variant"])
+def test_second_start_loads_compiled_kernel_from_disk(tmp_path, effects):
+    env = dict(os.environ, PENRISK_CACHE_DIR=str(tmp_path), NUMBA_CACHE_DIR=str(tmp_path / "nb"))
+    first = _run(env, *effects)
+    second = _run(env, *effects)
+    assert first["misses"] == 1 and first["hits"] == 0
+    assert second["hits"] == 1 and second["misses"] == 0
+    print(f"\nstart with compile {first['seconds']:.1f} s, from cache {second['seconds']:.1f} s")
