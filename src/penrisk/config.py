@@ -38,7 +38,8 @@ SECTIONS = {
     "impact": None,
     "solver": Solver,
 }
-_IMPACT_KEYS = ("v0_mps", "gravity_mps2")
+_IMPACT_KEYS = ("v0_mps", "gravity_mps2", "rock_diameter_m", "rock_density_kgm3",
+                "rock_bluntness")
 _NOT_SETTABLE = {"probe": {"limiter"}, "soil": set(), "limiter": set(), "solver": set()}
 
 
@@ -161,7 +162,8 @@ def build_impact(probe: str | None = None, soil: str | None = None, v0_mps: floa
     impact = Impact(probe_obj, soil_obj, v0_mps=_number("impact.v0_mps", imp["v0_mps"]),
                     gravity_mps2=(None if imp.get("gravity_mps2") is None
                                   else _number("impact.gravity_mps2", imp["gravity_mps2"])),
-                    solver=solver)
+                    solver=solver,
+                    **{k: _number(f"impact.{k}", imp[k]) for k in _IMPACT_KEYS[2:] if k in imp})
     impact.validate()
     return impact
 

@@ -180,6 +180,15 @@ class Impact:
     v0_mps: float
     gravity_mps2: float | None = None  # None: the probe's own
     solver: Solver = field(default_factory=Solver)
+    rock_diameter_m: float = 0.0  # a rock met by the nose at impact; 0: none
+    rock_density_kgm3: float = 2700.0  # basalt-like; the rock is taken as a sphere
+    # Bearing and drag of a nose-riding rock face relative to a disc of its diameter [-]:
+    # 2.5 puts a 0.2 m stone hit at the 0.32-0.38 m depths of the paper's tests #13/#14.
+    rock_bluntness: float = 2.5
+
+    @property
+    def rock_mass_kg(self) -> float:
+        return self.rock_density_kgm3 * math.pi * self.rock_diameter_m**3 / 6.0
 
     @property
     def gravity(self) -> float:
@@ -191,6 +200,9 @@ class Impact:
         self.solver.validate()
         _positive("impact", "v0_mps", self.v0_mps)
         _non_negative("impact", "gravity_mps2", self.gravity)
+        _non_negative("impact", "rock_diameter_m", self.rock_diameter_m)
+        _positive("impact", "rock_density_kgm3", self.rock_density_kgm3)
+        _positive("impact", "rock_bluntness", self.rock_bluntness)
 
 
 def _positive(where, name, value):

@@ -67,6 +67,9 @@ def impact_row(impact: Impact, model: Model = BASELINE, theta: Sequence[float] |
         "Cd": s.Cd,
         "Cms": s.Cms,
         "dt_s": impact.solver.dt_s,
+        "rock_diameter_m": impact.rock_diameter_m,
+        "rock_mass_kg": impact.rock_mass_kg,
+        "rock_bluntness": impact.rock_bluntness,
     }
     theta = model.param_initial if theta is None else list(theta)
     if len(theta) != len(model.param_names):

@@ -28,7 +28,7 @@ from penrisk.core.layout import (
     CD, CMS, DIAM, DT, E_SOIL, F_LIM, G0, GRAV, GUARD, HAS_LL, K0, K_LL, K_STOP, L_BODY,
     M_PL, M_PRIM, MU, N_INPUTS, N_OUTPUTS, N_TRACE, NU, O_BOTTOMED, O_CRUSH, O_DEPTH,
     O_DIVERGED, O_ENERGY, O_EXPOSED, O_NOSE_G, O_NSTEPS, O_PAYLOAD_G, O_PULSE, O_STEP_ERR,
-    O_T_STOP, O_TIMED_OUT, RHO, STROKE, V0,
+    O_T_STOP, O_TIMED_OUT, RHO, ROCK_BLUNT, ROCK_D, ROCK_M, STROKE, V0,
 )
 
 # >>> effect hooks
@@ -50,6 +50,32 @@ _RUNAWAY_FACTOR = 100.0
 @njit(cache=True)
 def _series(f, k_s):
     return f * k_s / (f + k_s) if f > 0.0 else 0.0
+
+
+@njit(cache=True)
+def rock_collision(v0, rigid, m_prim, m_pl, radius, rock_d, rock_m, bluntness):
+    """The nose meeting a rock at impact: ``(v_primary, m_primary, bearing_radius, face)``.
+
+    The rock, at rest on the surface, is struck by the primary (or by the whole body when the
+    payload is rigid) in a perfectly inelastic collision: momentum is kept, the relative
+    kinetic energy goes into fracturing and displacing the rock.  A rock smaller than the
+    body is then pushed aside (its mass leaves with it); a rock at least as wide as the body
+    cannot be pushed aside and is driven into the soil ahead of the nose as an enlarged
+    blunt nose carrying its own mass: the primary gains the rock's mass, and bearing and drag
+    act on the rock's cross-section, times ``face = bluntness``: a rough, blunt rock face
+    bears and displaces more soil than the same disc on the probe's nose (the factor is set
+    from the paper's tests #13/#14, see ``penrisk.terrain.rocks``).  The payload keeps its
+    speed, so the limiter takes the velocity jump.  This is penrisk's model of the paper's stone tests (#5, #6, #11: radius
+    stones, little effect; #12-#14: diameter stones, much shallower, the limiter crushes).
+    """
+    if rock_d <= 0.0 or rock_m <= 0.0:
+        return v0, m_prim, radius, 1.0
+    m_struck = m_prim + m_pl if rigid else m_prim
+    v_after = m_struck * v0 / (m_struck + rock_m)
+    half = 0.5 * rock_d
+    if half >= radius:
+        return v_after, m_prim + rock_m, half, bluntness
+    return v_after, m_prim, radius, 1.0
 
 
 @njit(cache=True)
@@ -140,13 +166,16 @@ def run_one(row, t_max, out, trace, trace_stride):
     rigid = row[HAS_LL] == 0.0
     m_prim = row[M_PRIM]
     m_pl = row[M_PL]
-    m_tot = m_prim + m_pl
     radius = 0.5 * row[DIAM]
-    area = math.pi * radius * radius
+    v_prim0, m_prim, bearing_radius, face = rock_collision(
+        v0, rigid, m_prim, m_pl, radius, row[ROCK_D], row[ROCK_M], row[ROCK_BLUNT])
+    v_pl0 = v_prim0 if rigid else v0
+    m_tot = m_prim + m_pl
+    area = math.pi * bearing_radius * bearing_radius
     rho = row[RHO]
-    drag_b = row[CD] * rho * area
-    f_ms0 = row[CMS] * rho * g * area
-    k_s = 2.0 * row[E_SOIL] * radius / (1.0 - row[NU])
+    drag_b = face * row[CD] * rho * area
+    f_ms0 = face * row[CMS] * rho * g * area
+    k_s = 2.0 * row[E_SOIL] * bearing_radius / (1.0 - row[NU])
     k_ser0 = _series(f_ms0, k_s)
     fric_c = row[MU] * row[K0] * rho * g * math.pi * row[DIAM]
     body_length = row[L_BODY]
@@ -156,18 +185,18 @@ def run_one(row, t_max, out, trace, trace_stride):
     k_stop = row[K_STOP]
     guard = row[GUARD]
     inv_pl_g0 = 1.0 / (m_pl * G0)
-    inv_prim_g0 = 1.0 / (m_prim * G0)
 
     z = 0.0
-    v = v0
+    v = v_prim0
     y = 0.0
-    u = v0
+    u = v_pl0
     z_max = 0.0
     c_max = 0.0
     w_soil = 0.0  # int F_soil v dt, integrated with the same stages
     w_ll = 0.0    # int F_LL (u - v) dt
     n_max = int(math.ceil(t_max / h))
     runaway = _RUNAWAY_FACTOR * (v0 + 1.0)
+    inv_prim_g0 = 1.0 / (m_prim * G0)  # the nose sensor rides on the primary (and its rock)
 
     a1, b1, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
         z, v, y, u, z_max, c_max, row, theta, rigid, m_prim, m_pl, m_tot, g, drag_b, f_ms0,
@@ -303,12 +332,13 @@ def run_one(row, t_max, out, trace, trace_stride):
         out[O_NSTEPS] = n
         return n_rec
 
+    # The balance starts after the rock collision, whose inelastic loss is not soil work.
     if rigid:
-        ke0 = 0.5 * m_tot * v0 * v0
+        ke0 = 0.5 * m_tot * v_prim0 * v_prim0
         ke = 0.5 * m_tot * v * v
         w_grav = m_tot * g * z
     else:
-        ke0 = 0.5 * (m_prim + m_pl) * v0 * v0
+        ke0 = 0.5 * (m_prim * v_prim0 * v_prim0 + m_pl * v_pl0 * v_pl0)
         ke = 0.5 * (m_prim * v * v + m_pl * u * u)
         w_grav = g * (m_prim * z + m_pl * y)
     e_in = ke0 + w_grav

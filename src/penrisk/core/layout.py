@@ -33,9 +33,12 @@ INPUTS = (
     "Cd",              # dispersion drag coefficient [-]
     "Cms",             # mechanical strength coefficient [-]
     "dt_s",            # RK23 step [s]
+    "rock_diameter_m", # diameter of the rock the nose meets [m]; 0: no rock
+    "rock_mass_kg",    # its mass [kg]
+    "rock_bluntness",  # bearing and drag of a nose-riding rock relative to its disc [-]
 )
 (V0, GRAV, M_PRIM, M_PL, HAS_LL, F_LIM, K_LL, STROKE, K_STOP, GUARD, DIAM, L_BODY, L_NOSE,
- R_OGIVE, RHO, E_SOIL, NU, MU, K0, CD, CMS, DT) = range(len(INPUTS))
+ R_OGIVE, RHO, E_SOIL, NU, MU, K0, CD, CMS, DT, ROCK_D, ROCK_M, ROCK_BLUNT) = range(len(INPUTS))
 N_INPUTS = len(INPUTS)
 
 # ---- output row -----------------------------------------------------------------

@@ -14,7 +14,7 @@ import numpy as np
 from penrisk.core.forces import FRICTION_BAND_MPS
 from penrisk.core.layout import (
     CD, CMS, DIAM, DT, E_SOIL, GRAV, HAS_LL, K0, K_LL, K_STOP, L_BODY, M_PL, M_PRIM, MU, NU,
-    RHO, V0,
+    RHO, ROCK_BLUNT, ROCK_D, ROCK_M, V0,
 )
 
 OSCILLATOR_BOUND = float(np.sqrt(3.0))
@@ -35,14 +35,19 @@ def stiffness_rates(rows: np.ndarray) -> dict[str, np.ndarray]:
     ``k_ser z^2 / 2 <= KE0 + M g z``.
     """
     rigid = rows[:, HAS_LL] == 0.0
-    m_prim, m_pl = rows[:, M_PRIM], rows[:, M_PL]
+    # A rock at least as wide as the body rides on the nose (see kernel.rock_collision).
+    r = 0.5 * rows[:, DIAM]
+    rock_on_nose = (rows[:, ROCK_M] > 0) & (0.5 * rows[:, ROCK_D] >= r)
+    r = np.where(rock_on_nose, 0.5 * rows[:, ROCK_D], r)
+    face = np.where(rock_on_nose, rows[:, ROCK_BLUNT], 1.0)
+    m_prim = rows[:, M_PRIM] + np.where(rock_on_nose, rows[:, ROCK_M], 0.0)
+    m_pl = rows[:, M_PL]
     m_tot = m_prim + m_pl
     m_body = np.where(rigid, m_tot, m_prim)
     m_red = m_prim * m_pl / m_tot
-    r = 0.5 * rows[:, DIAM]
     area = np.pi * r * r
     g = rows[:, GRAV]
-    f_ms = rows[:, CMS] * rows[:, RHO] * g * area
+    f_ms = face * rows[:, CMS] * rows[:, RHO] * g * area
     k_s = 2.0 * rows[:, E_SOIL] * r / (1.0 - rows[:, NU])
     with np.errstate(divide="ignore", invalid="ignore"):
         k_ser = np.where(f_ms > 0, f_ms * k_s / (f_ms + k_s), 0.0)
@@ -62,7 +67,7 @@ def stiffness_rates(rows: np.ndarray) -> dict[str, np.ndarray]:
             np.where(rigid, zero, np.sqrt(rows[:, K_STOP] / m_red)), OSCILLATOR_BOUND),
         "shaft friction sign band (|v| < 1e-3 m/s)": (
             fric_c * embedded / (FRICTION_BAND_MPS * m_body), DAMPER_BOUND),
-        "dispersion drag": (2.0 * rows[:, CD] * rows[:, RHO] * area * rows[:, V0] / m_body,
+        "dispersion drag": (2.0 * face * rows[:, CD] * rows[:, RHO] * area * rows[:, V0] / m_body,
                             DAMPER_BOUND),
     }
 
