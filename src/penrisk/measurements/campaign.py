@@ -698,7 +698,11 @@ def campaign_impacts(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None,
             gravity_mps2=f("gravity_mps2", i), name=tid,
             source=f"campaign {ds.attrs.get('campaign_name', '?')}, test {tid}",
         )
-        impact = Impact(probe=probe, soil=soil, v0_mps=f("v0_mps", i), solver=solver)
+        # A stone setup becomes one rock met by the nose (kernel.rock_collision).
+        stone_d = f("stone_diameter_m", i)
+        has_stone = str(ds["stones"].values[i]) != "none" and math.isfinite(stone_d)
+        impact = Impact(probe=probe, soil=soil, v0_mps=f("v0_mps", i), solver=solver,
+                        rock_diameter_m=stone_d if has_stone else 0.0)
         try:
             impact.validate()
         except ParameterError as exc:
