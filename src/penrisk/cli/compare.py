@@ -1,0 +1,88 @@
+"""``penrisk compare``: predict every test of a campaign and hold it against the measurements."""
+
+from __future__ import annotations
+
+HELP = "compare a drop-test campaign with the model, test by test"
+DESCRIPTION = """\
+Predict every test of a drop-test campaign in one kernel call and show, test by test,
+measured against predicted depth, payload peak g and limiter crush, the RMSE of each
+measured quantity and, where the campaign has time series, measured and predicted traces
+overlaid (--plot).  Where a soil has an S_number (soils.csv), Young's empirical depth is
+shown beside the model as an independent cross-check.  A test whose prediction diverged or
+timed out is flagged and left out of the RMSE.
+
+CAMPAIGN_DIR is a campaign directory (tests.csv, soils.csv, optional series/; see
+penrisk.measurements.campaign), or the name of a campaign shipped with penrisk.
+
+examples:
+  penrisk compare paper-table5
+  penrisk compare paper-table5 --json compare.json --plot compare.png
+  penrisk compare my-campaign/ --effect nose_ogive --dt 5e-6
+"""
+
+
+def configure(p):
+    p.add_argument("campaign", metavar="CAMPAIGN_DIR",
+                   help="campaign directory, or the name of a shipped campaign "
+                        "(e.g. paper-table5)")
+    p.add_argument("--json", metavar="FILE", help="write the comparison as JSON")
+    p.add_argument("--plot", metavar="FILE.png", help="draw measured against predicted (PNG)")
+    p.add_argument("--effect", dest="effects", action="append", default=[], metavar="NAME",
+                   help="switch a named effect on (repeatable); default: the baseline")
+    p.add_argument("--dt", type=float, default=1e-5, metavar="S",
+                   help="RK23 step [s] (default 1e-5)")
+
+
+def resolve_campaign(text: str):
+    """The directory of ``text``: an existing directory, else a shipped campaign's name."""
+    from pathlib import Path
+
+    from penrisk.cli import CLIError
+    from penrisk.measurements.campaign import shipped_campaign_names, shipped_campaign_path
+
+    path = Path(text)
+    if path.is_dir():
+        return path
+    names = shipped_campaign_names()
+    if text in names:
+        return shipped_campaign_path(text)
+    from penrisk._util import did_you_mean
+    what = "is not a directory" if path.exists() else "does not exist"
+    raise CLIError(f"campaign directory {text} ({path.resolve()}) {what}, and {text!r} is "
+                   f"not the name of a shipped campaign{did_you_mean(text, names)}; "
+                   f"shipped campaigns: {', '.join(names) or '(none)'}")
+
+
+def _check_outputs(json_path, plot_path):
+    # Fail before computing, not after: a typo in a directory name costs nothing then.
+    from pathlib import Path
+
+    from penrisk.cli import CLIError
+    for p in (json_path, plot_path):
+        if p and not Path(p).resolve().parent.is_dir():
+            raise CLIError(f"cannot write {p}: directory {Path(p).resolve().parent} "
+                           f"does not exist")
+    if plot_path and Path(plot_path).suffix.lower() != ".png":
+        raise CLIError(f"--plot {plot_path}: the plot is a PNG; give a file name ending "
+                       f"in .png")
+
+
+def run(args) -> int:
+    from penrisk.cli import CLIError
+    from penrisk.compare import compare_campaign, plot_compare, write_json
+    from penrisk.effects.registry import Model
+
+    if not args.dt > 0:
+        raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
+    path = resolve_campaign(args.campaign)
+    _check_outputs(args.json, args.plot)
+    model = Model(args.effects)
+    result = compare_campaign(path, model=model, dt_s=args.dt)
+    print(result.table())
+    if args.json:
+        write_json(result, args.json)
+        print(f"\ncomparison written to {args.json}")
+    if args.plot:
+        plot_compare(result, args.plot)
+        print(f"{'' if args.json else chr(10)}plot written to {args.plot}")
+    return 0
