@@ -17,6 +17,10 @@ COMMANDS = {
     "simulate": "penrisk.cli.simulate",
     "presets": "penrisk.cli.presets",
     "compare": "penrisk.cli.compare",
+    "run": "penrisk.cli.run",
+    "query": "penrisk.cli.query",
+    "report": "penrisk.cli.report",
+    "sensitivity": "penrisk.cli.sensitivity",
     "bench": "penrisk.cli.bench",
 }
 

@@ -1,0 +1,148 @@
+"""Distributions of uncertain inputs, each mapping uniform numbers to values (``ppf``).
+
+Every sampler (plain random, Latin hypercube, Sobol) produces points in the unit
+hypercube; a distribution turns its coordinate into a value through its inverse CDF, so
+the same config runs under any sampler.  A config writes a distribution as a TOML table:
+
+    "impact.v0_mps" = {dist = "uniform", low = 40.0, high = 60.0}
+    Cms = {dist = "lognormal", median = 60.0, sigma = 0.3}
+    Cd = {dist = "truncnormal", mean = 0.95, sd = 0.2, low = 0.3, high = 2.0}
+    E_Pa = {dist = "loguniform", low = 5e6, high = 5e7}
+    "probe.m_payload_kg" = {dist = "fixed", value = 10.0}     # or simply = 10.0
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import special, stats
+
+from penrisk._util import did_you_mean
+from penrisk.errors import InputError
+
+
+class DistributionError(InputError):
+    """A distribution is unknown, lacks a parameter, or is impossible (e.g. low >= high)."""
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A named distribution with its parameters; ``ppf(u)`` maps uniforms to values."""
+
+    kind: str
+    params: dict
+
+    @property
+    def is_fixed(self) -> bool:
+        return self.kind == "fixed"
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        p = self.params
+        u = np.asarray(u, dtype=float)
+        if self.kind == "fixed":
+            return np.full(u.shape, float(p["value"]))
+        if self.kind == "uniform":
+            return p["low"] + (p["high"] - p["low"]) * u
+        if self.kind == "loguniform":
+            return np.exp(math.log(p["low"]) + (math.log(p["high"]) - math.log(p["low"])) * u)
+        if self.kind == "normal":
+            return p["mean"] + p["sd"] * special.ndtri(u)
+        if self.kind == "lognormal":
+            return p["median"] * np.exp(p["sigma"] * special.ndtri(u))
+        if self.kind == "truncnormal":
+            a, b = (p["low"] - p["mean"]) / p["sd"], (p["high"] - p["mean"]) / p["sd"]
+            return stats.truncnorm.ppf(u, a, b, loc=p["mean"], scale=p["sd"])
+        raise AssertionError(self.kind)
+
+    def scipy(self):
+        """The equivalent frozen scipy distribution (for ``scipy.stats.sobol_indices``)."""
+        p = self.params
+        if self.kind == "uniform":
+            return stats.uniform(p["low"], p["high"] - p["low"])
+        if self.kind == "loguniform":
+            return stats.loguniform(p["low"], p["high"])
+        if self.kind == "normal":
+            return stats.norm(p["mean"], p["sd"])
+        if self.kind == "lognormal":
+            return stats.lognorm(p["sigma"], scale=p["median"])
+        if self.kind == "truncnormal":
+            a, b = (p["low"] - p["mean"]) / p["sd"], (p["high"] - p["mean"]) / p["sd"]
+            return stats.truncnorm(a, b, loc=p["mean"], scale=p["sd"])
+        raise DistributionError(f"a {self.kind} input has no scipy distribution")
+
+    def describe(self) -> str:
+        return f"{self.kind}(" + ", ".join(f"{k}={v:g}" for k, v in self.params.items()) + ")"
+
+
+_PARAMS = {
+    "fixed": ("value",),
+    "uniform": ("low", "high"),
+    "loguniform": ("low", "high"),
+    "normal": ("mean", "sd"),
+    "lognormal": ("median", "sigma"),
+    "truncnormal": ("mean", "sd", "low", "high"),
+}
+KINDS = tuple(_PARAMS)
+
+
+def parse_distribution(spec, where: str) -> Distribution:
+    """A :class:`Distribution` from a TOML value (number or table); ``where`` names it."""
+    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        return Distribution("fixed", {"value": float(spec)})
+    if not isinstance(spec, dict):
+        raise DistributionError(f"{where}: expected a number or a table like "
+                                f"{{dist = \"uniform\", low = ..., high = ...}}, got {spec!r}")
+    kind = spec.get("dist")
+    if kind not in _PARAMS:
+        raise DistributionError(f"{where}: unknown distribution {kind!r}"
+                                f"{did_you_mean(str(kind), _PARAMS)}; one of {', '.join(KINDS)}")
+    need = _PARAMS[kind]
+    extra = [k for k in spec if k not in need and k != "dist"]
+    if extra:
+        raise DistributionError(f"{where}: {kind} takes {', '.join(need)}; unknown key "
+                                f"{extra[0]!r}{did_you_mean(extra[0], need)}")
+    missing = [k for k in need if k not in spec]
+    if missing:
+        raise DistributionError(f"{where}: {kind} needs {', '.join(need)}; missing {missing[0]!r}")
+    params = {}
+    for k in need:
+        v = spec[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise DistributionError(f"{where}: {k} = {v!r} must be a finite number")
+        params[k] = float(v)
+    _check(kind, params, where)
+    return Distribution(kind, params)
+
+
+def _check(kind, p, where):
+    if kind in ("uniform", "loguniform", "truncnormal") and not p["low"] < p["high"]:
+        raise DistributionError(f"{where}: low = {p['low']:g} must be below high = {p['high']:g}")
+    if kind == "loguniform" and p["low"] <= 0:
+        raise DistributionError(f"{where}: loguniform needs low > 0, got {p['low']:g}")
+    if kind in ("normal", "truncnormal") and not p["sd"] > 0:
+        raise DistributionError(f"{where}: sd = {p['sd']:g} must be > 0")
+    if kind == "lognormal":
+        if not p["median"] > 0:
+            raise DistributionError(f"{where}: lognormal median = {p['median']:g} must be > 0")
+        if not p["sigma"] > 0:
+            raise DistributionError(f"{where}: lognormal sigma = {p['sigma']:g} must be > 0")
+    if kind == "truncnormal":
+        # Mass inside [low, high] so small that sampling is numerically meaningless.
+        a, b = (p["low"] - p["mean"]) / p["sd"], (p["high"] - p["mean"]) / p["sd"]
+        if special.ndtr(b) - special.ndtr(a) < 1e-12:
+            raise DistributionError(f"{where}: truncnormal has no probability mass in "
+                                    f"[{p['low']:g}, {p['high']:g}] around mean {p['mean']:g}")
+
+
+def support(d: Distribution) -> tuple[float, float]:
+    """The smallest and largest value the distribution can produce."""
+    p = d.params
+    if d.kind == "fixed":
+        return p["value"], p["value"]
+    if d.kind in ("uniform", "loguniform", "truncnormal"):
+        return p["low"], p["high"]
+    if d.kind == "lognormal":
+        return 0.0, math.inf
+    return -math.inf, math.inf

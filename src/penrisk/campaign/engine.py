@@ -1,0 +1,257 @@
+"""From unit-cube rows to landing outcomes: one chunk of a campaign, on arrays.
+
+Row ``i`` of a campaign is assigned a cell (a terrain and a design) by ``i % n_cells``, so
+every prefix of the sample sequence covers all cells evenly; its unit-cube point gives its
+uncertain inputs (by inverse CDF), its soil class (by the terrain's weights) and its rock
+(Golombek-Rapp, :mod:`penrisk.terrain.rocks`).  The kernel then runs the chunk in one call.
+Everything here is a function of the config and the row index, never of the chunk.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import special
+
+from penrisk.campaign.config import CampaignConfig
+from penrisk.campaign.sampling import UnitSampler
+from penrisk.core.layout import DT, INPUTS
+from penrisk.core.stability import SAFETY, max_stable_dt
+from penrisk.parameters import Impact
+from penrisk.simulate import rows_from_table, run_rows
+from penrisk.terrain.rocks import RockField
+
+FAILURE_MODES = ("none", "too_shallow", "too_deep", "over_g", "bottomed", "rock_hit", "numerical")
+"""Codes of ``failure_mode``, one per sample, the first that applies in the order
+numerical (timed out or diverged), rock_hit (failed after meeting a rock at least as wide
+as the probe), bottomed, over_g, too_shallow, too_deep; ``none`` is a success."""
+
+# config name -> kernel column
+_COLUMN = {f"probe.{k}": k for k in ("m_prim_kg", "m_payload_kg", "diameter_m", "body_length_m",
+                                     "nose_length_m", "ogive_radius_m")}
+_COLUMN.update({f"limiter.{k}": k for k in ("f_lim_N", "k_ll_Npm", "stroke_m", "k_stop_Npm", "guard_m")})
+_COLUMN.update({"impact.v0_mps": "v0_mps", "impact.gravity_mps2": "gravity_mps2",
+                "probe.gravity_mps2": "gravity_mps2", "impact.rock_bluntness": "rock_bluntness",
+                "solver.dt_s": "dt_s"})
+
+UNITS = {
+    "m_prim_kg": "kg", "m_payload_kg": "kg", "diameter_m": "m", "body_length_m": "m",
+    "nose_length_m": "m", "ogive_radius_m": "m", "gravity_mps2": "m/s^2", "f_lim_N": "N",
+    "k_ll_Npm": "N/m", "stroke_m": "m", "k_stop_Npm": "N/m", "guard_m": "m", "v0_mps": "m/s",
+    "rock_density_kgm3": "kg/m^3", "rock_bluntness": "1", "dt_s": "s", "rho_kgm3": "kg/m^3",
+    "E_Pa": "Pa", "nu": "1", "mu": "1", "phi_deg": "degree", "K0": "1", "Cd": "1", "Cms": "1",
+}
+
+
+@dataclass
+class Plan:
+    """Which unit-cube dimension feeds which input, for one campaign config."""
+
+    cfg: CampaignConfig
+    dims: list[str] = field(default_factory=list)
+
+    def __post_init__(self):
+        c = self.cfg
+        self.global_inputs = sorted(k for k, d in c.inputs.items() if not d.is_fixed)
+        self.dims = list(self.global_inputs) + ["soil_class"]
+        for name, sc in c.soils.items():
+            self.dims += [f"soils.{name}.{p}" for p in sc.sampled]
+        self.dims.append("rock")
+        self.terrain_names = list(c.terrains)
+        self.soil_names = list(c.soils)
+        self.designs = c.designs
+        self.soil_params = sorted({p for sc in c.soils.values() for p in sc.sampled})
+        self.rock_fields = [RockField(t.rock_abundance, c.probe.diameter_m, c.rock_min_diameter_m)
+                            for t in c.terrains.values()]
+        self.sampler = UnitSampler(c.sampler, c.seed, len(self.dims), c.samples, c.n_cells,
+                                   c.replicates)
+
+    def dim(self, name: str) -> int:
+        return self.dims.index(name)
+
+    @property
+    def input_variables(self) -> list[str]:
+        """Sampled inputs as result variables, under their config names."""
+        design = list(self.cfg.design)
+        return self.global_inputs + design + [f"soil.{p}" for p in self.soil_params]
+
+
+def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
+                  plan: Plan | None = None) -> dict[str, np.ndarray]:
+    """Sample rows ``i0..i1-1``, run them, and judge each landing; arrays by variable name."""
+    plan = plan or Plan(cfg)
+    n = i1 - i0
+    idx = np.arange(i0, i1, dtype=np.int64)
+    u = plan.sampler.u(i0, i1)
+    cell = idx % cfg.n_cells
+    n_terr = len(plan.terrain_names)
+    terrain = cell % n_terr
+    design = cell // n_terr
+
+    table: dict[str, np.ndarray] = {}
+    out: dict[str, np.ndarray] = {"sample": idx, "terrain": terrain.astype(np.int16),
+                                  "design": design.astype(np.int16),
+                                  "replicate": plan.sampler.replicate(idx).astype(np.int16)}
+    probe, lim = cfg.probe, cfg.probe.limiter
+    base = {
+        "m_prim_kg": probe.m_prim_kg, "m_payload_kg": probe.m_payload_kg,
+        "diameter_m": probe.diameter_m, "body_length_m": probe.body_length_m,
+        "nose_length_m": probe.nose_length_m, "ogive_radius_m": probe.ogive_radius_m,
+        "gravity_mps2": probe.gravity_mps2, "has_limiter": 0.0 if lim is None else 1.0,
+        "f_lim_N": 1.0 if lim is None else lim.f_lim_N,
+        "k_ll_Npm": 1.0 if lim is None else lim.k_ll_Npm,
+        "stroke_m": 0.0 if lim is None else lim.stroke_m,
+        "k_stop_Npm": np.nan if lim is None or lim.k_stop_Npm is None else lim.k_stop_Npm,
+        "guard_m": 0.0 if lim is None else lim.guard_m,
+        "dt_s": cfg.solver.dt_s, "rock_bluntness": Impact.rock_bluntness, "v0_mps": np.nan,
+    }
+    for k, v in base.items():
+        table[k] = np.full(n, float(v))
+    rock_density = np.full(n, Impact.rock_density_kgm3)
+    # impact.* after probe.*: impact.gravity_mps2 overrides the probe's own gravity.
+    for name, dist in sorted(cfg.inputs.items(), key=lambda kv: kv[0].startswith("impact.")):
+        values = dist.params["value"] if dist.is_fixed else dist.ppf(u[:, plan.dim(name)])
+        if name == "impact.rock_density_kgm3":
+            rock_density[:] = values
+        else:
+            table[_COLUMN[name]][:] = values
+        if not dist.is_fixed:
+            out[name] = np.asarray(values, dtype=float)
+    for k, values in cfg.design.items():
+        col = np.asarray(values, dtype=float)[design]
+        if k == "impact.rock_density_kgm3":
+            rock_density = col
+        else:
+            table[_COLUMN[k]] = col
+        out[k] = col
+    # The hard stop follows the limiter stiffness unless set (MODEL.md: 50 k_LL).
+    table["k_stop_Npm"] = np.where(np.isnan(table["k_stop_Npm"]), 50.0 * table["k_ll_Npm"],
+                                   table["k_stop_Npm"])
+
+    # ---- soil class per row, then its parameters
+    weights = np.array([[cfg.terrains[t].soil_weights.get(s, 0.0) for s in plan.soil_names]
+                        for t in plan.terrain_names])
+    cum = np.cumsum(weights, axis=1)
+    cum[:, -1] = 1.0 + 1e-12  # round-off must not leave a row without a class
+    u_class = u[:, plan.dim("soil_class")]
+    soil_class = np.array([np.searchsorted(cum[t], x, side="right") for t, x in zip(terrain, u_class)],
+                          dtype=np.int16) if n else np.zeros(0, dtype=np.int16)
+    out["soil_class"] = soil_class
+    soil_cols = {k: np.empty(n) for k in ("rho_kgm3", "E_Pa", "nu", "mu", "K0", "Cd", "Cms", "phi_deg")}
+    for c, (sname, sc) in enumerate(cfg.soils.items()):
+        rows = soil_class == c
+        if not rows.any():
+            continue
+        b = sc.base
+        vals = {"rho_kgm3": b.rho_kgm3, "E_Pa": b.E_Pa, "nu": b.nu, "mu": b.mu, "Cd": b.Cd,
+                "Cms": b.Cms, "phi_deg": b.phi_deg if b.phi_deg is not None else np.nan,
+                "K0": b.K0 if b.K0 is not None else np.nan}
+        vals = {k: np.full(rows.sum(), float(v)) for k, v in vals.items()}
+        for p, dist in sc.dists.items():
+            vals[p] = (np.full(rows.sum(), dist.params["value"]) if dist.is_fixed
+                       else dist.ppf(u[rows, plan.dim(f"soils.{sname}.{p}")]))
+        if sc.prior_params:
+            z = special.ndtri(np.stack([u[rows, plan.dim(f"soils.{sname}.{p}")]
+                                        for p in sc.prior_params], axis=1))
+            logs = sc.prior_mean_log + z @ sc.prior_chol_log.T
+            for j, p in enumerate(sc.prior_params):
+                vals[p] = np.exp(logs[:, j])
+        given_k0 = sc.base.K0 is not None or "K0" in sc.dists
+        if not given_k0:
+            vals["K0"] = 1.0 - np.sin(np.radians(vals["phi_deg"]))
+        for k in soil_cols:
+            soil_cols[k][rows] = vals[k]
+    for k in ("rho_kgm3", "E_Pa", "nu", "mu", "K0", "Cd", "Cms"):
+        table[k] = soil_cols[k]
+    for p in plan.soil_params:
+        out[f"soil.{p}"] = soil_cols[p].copy()
+
+    # ---- rocks
+    u_rock = u[:, plan.dim("rock")]
+    rock_d = np.zeros(n)
+    for t, field_ in enumerate(plan.rock_fields):
+        rows = terrain == t
+        rock_d[rows] = field_.sample_diameter(u_rock[rows])
+    table["rock_diameter_m"] = rock_d
+    table["rock_mass_kg"] = rock_density * math.pi * rock_d**3 / 6.0
+    out["rock_diameter_m"] = rock_d
+    out["rock_hit"] = rock_d > 0
+    out["rock_abundance"] = np.array([cfg.terrains[t].rock_abundance for t in plan.terrain_names])[terrain]
+
+    # ---- the kernel, once for the whole chunk
+    rows = rows_from_table({k: table[k] for k in INPUTS})
+    # A sampled soil can be stiff enough that the configured step cannot be stable for that
+    # sample (the friction band, mostly): such a sample runs at half its stability limit
+    # instead of stopping the campaign; the step each sample used is kept in the result.
+    rows[:, DT] = np.minimum(rows[:, DT], SAFETY * max_stable_dt(rows))
+    out["dt_s"] = rows[:, DT].copy()
+    res, _ = run_rows(rows, t_max_s=cfg.solver.t_max_s, parallel=parallel,
+                      labels=[f"sample {i}" for i in idx])
+    for k in ("depth_m", "payload_peak_g", "nose_peak_g", "t_stop_s", "exposed_length_m",
+              "payload_pulse_s"):
+        out[k] = res[k]
+    out["crush_mm"] = res["crush_m"] * 1e3
+    for k in ("bottomed", "timed_out", "diverged"):
+        out[k] = res[k]
+    _judge(cfg, out, rock_d >= table["diameter_m"])
+    return out
+
+
+def _judge(cfg: CampaignConfig, out: dict, big_rock: np.ndarray) -> None:
+    s = cfg.success
+    depth, g = out["depth_m"], out["payload_peak_g"]
+    numerical = out["timed_out"] | out["diverged"]
+    shallow = depth < s.depth_min_m
+    deep = depth > s.depth_max_m
+    over_g = g > s.payload_max_g
+    bottomed = out["bottomed"] if s.no_bottoming else np.zeros_like(out["bottomed"])
+    failed = numerical | shallow | deep | over_g | bottomed
+    mode = np.zeros(len(depth), dtype=np.int8)
+    # Assign in reverse priority so the most fundamental cause is written last and wins.
+    for code, cond in ((2, deep), (1, shallow), (3, over_g), (4, bottomed),
+                       (5, failed & big_rock), (6, numerical)):
+        mode[cond] = code
+    out["success"] = ~failed
+    out["failure_mode"] = mode
+
+
+def variable_attrs(plan: Plan) -> dict[str, dict]:
+    """``units``, ``long_name`` and flag attributes of every result variable."""
+    attrs = {
+        "sample": {"units": "1", "long_name": "sample index (row of the campaign's design)"},
+        "terrain": {"units": "1", "long_name": "terrain", "flag_values": np.arange(len(plan.terrain_names), dtype=np.int16),
+                    "flag_meanings": " ".join(plan.terrain_names)},
+        "design": {"units": "1", "long_name": "design index (grid over [design])"},
+        "replicate": {"units": "1", "long_name": "randomised replicate (sobol sampler; 0 otherwise)"},
+        "soil_class": {"units": "1", "long_name": "soil class", "flag_values": np.arange(len(plan.soil_names), dtype=np.int16),
+                       "flag_meanings": " ".join(plan.soil_names)},
+        "rock_diameter_m": {"units": "m", "long_name": "diameter of the largest rock met by the nose (0: none)"},
+        "rock_hit": {"units": "1", "long_name": "the nose met a rock", "flag_values": np.array([0, 1], dtype=np.int8),
+                     "flag_meanings": "false true"},
+        "dt_s": {"units": "s", "long_name": "RK23 step used (the configured step, or half the "
+                                             "stability limit where that is smaller)"},
+        "rock_abundance": {"units": "1", "long_name": "rock abundance k of the terrain (fraction of area)"},
+        "depth_m": {"units": "m", "long_name": "penetration depth of the nose tip"},
+        "payload_peak_g": {"units": "1", "long_name": "peak payload deceleration in g0"},
+        "nose_peak_g": {"units": "1", "long_name": "peak nose deceleration in g0"},
+        "crush_mm": {"units": "mm", "long_name": "final plastic crush of the load limiter"},
+        "t_stop_s": {"units": "s", "long_name": "time when both bodies stopped moving down"},
+        "exposed_length_m": {"units": "m", "long_name": "body length left above the surface"},
+        "payload_pulse_s": {"units": "s", "long_name": "time the payload deceleration stays above half its peak"},
+        "success": {"units": "1", "long_name": "landing success (all criteria met)",
+                    "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "false true"},
+        "failure_mode": {"units": "1", "long_name": "first failure cause",
+                         "flag_values": np.arange(len(FAILURE_MODES), dtype=np.int8),
+                         "flag_meanings": " ".join(FAILURE_MODES)},
+    }
+    for k in ("bottomed", "timed_out", "diverged"):
+        attrs[k] = {"units": "1", "long_name": {"bottomed": "load limiter ran out of stroke",
+                                                "timed_out": "t_max reached before stopping",
+                                                "diverged": "integration diverged"}[k],
+                    "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "false true"}
+    for name in plan.input_variables:
+        field_ = name.split(".")[-1]
+        attrs[name] = {"units": UNITS.get(field_, "1"), "long_name": f"sampled input {name}"}
+    return attrs

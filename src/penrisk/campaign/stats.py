@@ -1,0 +1,58 @@
+"""Probabilities with confidence intervals a user can trust.
+
+- Random (and, approximately, Latin hypercube) sampling: the Wilson score interval
+  (Wilson 1927, JASA 22:209), which keeps its coverage near 0 and 1 where the normal
+  approximation fails.  ``method="clopper-pearson"`` gives the exact, conservative one.
+- Quasi-random (scrambled Sobol) sampling: the points are not independent, so the
+  binomial formulas do not apply; the estimate's spread is taken from ``R`` independent
+  randomised replicates, with a Student t interval on their mean (Owen 1997, "Scrambled
+  net variance for integrals of smooth functions", Ann. Stat. 25:1541).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+
+Z95 = 1.959963984540054
+
+
+def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval for ``k`` successes in ``n`` trials."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Exact (conservative) binomial interval."""
+    a = 1.0 - level
+    lo = 0.0 if k == 0 else stats.beta.ppf(a / 2, k, n - k + 1)
+    hi = 1.0 if k == n else stats.beta.ppf(1 - a / 2, k + 1, n - k)
+    return float(lo), float(hi)
+
+
+def success_interval(success: np.ndarray, replicate: np.ndarray, sampler: str,
+                     method: str = "wilson") -> tuple[float, float, float]:
+    """``(p, low, high)`` of the 95 % interval on the mean of a 0/1 array."""
+    success = np.asarray(success, dtype=bool)
+    n = success.size
+    if n == 0:
+        return math.nan, 0.0, 1.0
+    p = float(success.mean())
+    if sampler == "sobol":
+        reps = np.unique(replicate)
+        if len(reps) >= 2:
+            means = np.array([success[replicate == r].mean() for r in reps])
+            p = float(means.mean())
+            half = stats.t.ppf(0.975, len(reps) - 1) * means.std(ddof=1) / math.sqrt(len(reps))
+            return p, max(0.0, p - half), min(1.0, p + half)
+    k = int(success.sum())
+    lo, hi = clopper_pearson(k, n) if method == "clopper-pearson" else wilson(k, n)
+    return p, lo, hi

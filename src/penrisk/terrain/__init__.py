@@ -1,0 +1,1 @@
+"""Terrain: what the probe lands on besides the soil (rocks)."""
