@@ -1,0 +1,215 @@
+"""Running campaigns: reproducibility, resume after a kill, refusals, dask, bad configs."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from penrisk.campaign import CampaignConfigError, ResumeError, load_campaign, run_campaign
+from penrisk.campaign.runner import partial_dir
+
+from conftest import FULL
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "campaigns" / "mml_mars_reference.toml"
+N = 20000 if FULL else 2400
+CHUNK = 400
+
+
+def _config(tmp_path, samples=N, chunk=CHUNK, extra="", sampler="random", name="small"):
+    text = REFERENCE.read_text()
+    text = text.replace("samples = 60000", f"samples = {samples}")
+    text = text.replace("chunk_size = 10000", f"chunk_size = {chunk}")
+    text = text.replace('sampler = "random"', f'sampler = "{sampler}"')
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text + extra)
+    return path
+
+
+def _data(path):
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        return {k: ds[k].values.copy() for k in ds.data_vars}, dict(ds.attrs)
+
+
+def _assert_same(a, b):
+    assert set(a) == set(b)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+@pytest.fixture(scope="module")
+def reference_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("ref")
+    cfg_path = _config(tmp)
+    out = tmp / "ref.nc"
+    run_campaign(load_campaign(cfg_path), out, progress=False)
+    return cfg_path, out, _data(out)
+
+
+def test_result_has_units_flags_and_provenance(reference_run):
+    _, out, (data, attrs) = reference_run
+    with xr.open_dataset(out, engine="h5netcdf") as ds:
+        assert ds.sizes["sample"] == N
+        for name, var in ds.variables.items():
+            assert "units" in var.attrs and "long_name" in var.attrs, name
+        for name in ("terrain", "soil_class", "failure_mode", "success", "rock_hit"):
+            assert len(ds[name].attrs["flag_values"]) == len(ds[name].attrs["flag_meanings"].split())
+        for name in ("impact.v0_mps", "soil.Cms", "depth_m", "payload_peak_g", "nose_peak_g",
+                     "crush_mm", "bottomed", "timed_out", "t_stop_s", "exposed_length_m",
+                     "rock_hit", "rock_diameter_m", "terrain", "success", "failure_mode"):
+            assert name in ds.variables, name
+    assert attrs["seed"] == 20261212 and attrs["samples"] == N
+    assert "[success]" in attrs["config_text"] and len(attrs["config_hash"]) == 64
+    assert not partial_dir(out).exists()
+    v0 = data["impact.v0_mps"]
+    assert v0.min() >= 40.0 and v0.max() <= 60.0
+    # Every terrain gets an equal share, interleaved.
+    assert np.all(np.bincount(data["terrain"]) == N // 4)
+
+
+def test_chunk_size_and_threads_do_not_change_the_result(reference_run, tmp_path):
+    import numba
+
+    cfg_path, _, (ref, _) = reference_run
+    cfg = load_campaign(cfg_path)
+    import dataclasses
+    n0 = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        run_campaign(dataclasses.replace(cfg, chunk_size=N // 3 + 7), tmp_path / "a.nc",
+                     progress=False)
+    finally:
+        numba.set_num_threads(n0)
+    data, _ = _data(tmp_path / "a.nc")
+    _assert_same(ref, data)
+
+
+def test_growing_samples_keeps_the_first_rows(reference_run, tmp_path):
+    cfg_path, _, (ref, _) = reference_run
+    run_campaign(load_campaign(cfg_path).with_overrides(samples=N + 400), tmp_path / "g.nc",
+                 progress=False)
+    data, _ = _data(tmp_path / "g.nc")
+    for k in ref:
+        np.testing.assert_array_equal(ref[k], data[k][:N], err_msg=k)
+
+
+def test_resume_after_kill_equals_uninterrupted_run(reference_run, tmp_path):
+    cfg_path, _, (ref, _) = reference_run
+    out = tmp_path / "killed.nc"
+    script = (f"from penrisk.campaign import load_campaign, run_campaign; "
+              f"run_campaign(load_campaign({str(cfg_path)!r}), {str(out)!r}, progress=False)")
+    proc = subprocess.Popen([sys.executable, "-c", script])
+    part = partial_dir(out)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(part.glob("chunk_*.npz"))) < 2:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    landed = len(list(part.glob("chunk_*.npz")))
+    assert 2 <= landed < N // CHUNK, "the kill should land mid-run"
+    assert not out.exists()
+    cfg = load_campaign(cfg_path)
+    with pytest.raises(ResumeError, match="pass --resume to continue it"):
+        run_campaign(cfg, out, progress=False)
+    run_campaign(cfg, out, resume=True, progress=False)
+    data, _ = _data(out)
+    _assert_same(ref, data)
+    assert not part.exists()
+
+
+def test_resume_refuses_a_changed_run_naming_what_changed(reference_run, tmp_path):
+    cfg_path, _, _ = reference_run
+    out = tmp_path / "r.nc"
+    part = partial_dir(out)
+    part.mkdir()
+    cfg = load_campaign(cfg_path)
+    from penrisk.campaign.runner import _write_manifest
+    _write_manifest(part, cfg)
+    with pytest.raises(ResumeError, match=r"seed \(20261212 -> 7\) changed"):
+        run_campaign(cfg.with_overrides(seed=7), out, resume=True, progress=False)
+    with pytest.raises(ResumeError, match=rf"samples \({N} -> {N + 1}\) changed"):
+        run_campaign(cfg.with_overrides(samples=N + 1), out, resume=True, progress=False)
+    other = _config(tmp_path, extra="\n# edited\n", name="edited")
+    with pytest.raises(ResumeError, match="the config file's content changed"):
+        run_campaign(load_campaign(other), out, resume=True, progress=False)
+
+
+def test_resume_of_a_finished_result_does_nothing(reference_run, capsys):
+    cfg_path, out, _ = reference_run
+    mtime = out.stat().st_mtime_ns
+    run_campaign(load_campaign(cfg_path), out, resume=True, progress=False)
+    assert "already finished" in capsys.readouterr().err
+    assert out.stat().st_mtime_ns == mtime
+    with pytest.raises(ResumeError, match="exists; pass --overwrite"):
+        run_campaign(load_campaign(cfg_path), out, progress=False)
+
+
+def test_resume_with_nothing_to_resume_starts_afresh(reference_run, tmp_path):
+    cfg_path, _, (ref, _) = reference_run
+    out = tmp_path / "fresh.nc"
+    run_campaign(load_campaign(cfg_path), out, resume=True, progress=False)
+    _assert_same(ref, _data(out)[0])
+
+
+def test_dask_local_cluster_equals_one_machine(reference_run, tmp_path):
+    pytest.importorskip("distributed")
+    cfg_path, _, (ref, _) = reference_run
+    out = tmp_path / "dask.nc"
+    run_campaign(load_campaign(cfg_path), out, dask="local:2", progress=False)
+    _assert_same(ref, _data(out)[0])
+
+
+@pytest.mark.parametrize("sampler", ["sobol", "lhs"])
+def test_quasi_random_samplers_run_and_are_reproducible(tmp_path, sampler):
+    cfg = load_campaign(_config(tmp_path, samples=800, chunk=300, sampler=sampler))
+    run_campaign(cfg, tmp_path / "a.nc", progress=False)
+    import dataclasses
+    run_campaign(dataclasses.replace(cfg, chunk_size=800), tmp_path / "b.nc", progress=False)
+    a, attrs = _data(tmp_path / "a.nc")
+    _assert_same(a, _data(tmp_path / "b.nc")[0])
+    assert attrs["sampler"] == sampler
+    if sampler == "sobol":
+        assert set(np.unique(a["replicate"])) == set(range(16))
+
+
+# ---------------------------------------------------------------- bad configs
+
+BAD = {
+    "unknown key": ("[success]\ndepth_min_m", "[success]\ndepht_min_m",
+                    r"unknown key success.depht_min_m \(did you mean 'depth_min_m'\?\)"),
+    "missing key": ("seed = 20261212\n", "", r"missing key campaign.seed"),
+    "inverted window": ("depth_max_m = 0.80", "depth_max_m = 0.10",
+                        r"success depth window \[0.3, 0.1\] m is empty or inverted"),
+    "impossible distribution": ('low = 40.0, high = 60.0', 'low = 60.0, high = 40.0',
+                                r"impact.v0_mps: low = 60 must be below high = 40"),
+    "unknown distribution": ('dist = "uniform", low = 40.0', 'dist = "uniformm", low = 40.0',
+                             r"unknown distribution 'uniformm' \(did you mean 'uniform'\?\)"),
+    "unphysical range": ('Cd = {dist = "truncnormal", mean = 0.8, sd = 0.2, low = 0.3, high = 1.6}',
+                         'Cd = {dist = "normal", mean = 0.8, sd = 0.2}',
+                         r"soils.drift.Cd = normal\(.*\) can give values outside the physical range"),
+    "unknown soil": ("soils = {drift = 0.4, crusty = 0.6}", "soils = {drift = 0.4, crusti = 0.6}",
+                     r"terrains.rock_free_plains.soils names unknown soil class 'crusti' "
+                     r"\(did you mean 'crusty'\?\)"),
+    "bad sampler": ('sampler = "random"', 'sampler = "sobel"',
+                    r"campaign.sampler = 'sobel' \(did you mean 'sobol'\?\)"),
+    "rock abundance": ("rock_abundance = 0.30", "rock_abundance = 1.5",
+                       r"terrains.rock_strewn.rock_abundance = 1.5 must be in \[0, 1\)"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_config_is_refused_before_compute_naming_key_and_file(tmp_path, case):
+    old, new, message = BAD[case]
+    text = REFERENCE.read_text()
+    assert old in text, old
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(CampaignConfigError, match=message) as exc:
+        load_campaign(path)
+    assert str(path) in str(exc.value)
