@@ -35,7 +35,9 @@ from penrisk.core.layout import (
 from penrisk.effects.neglect import (
     BEARING_VARIES,
     DRAG_VARIES,
+    HAS_ADDED_MASS,
     HAS_EXTRA_FORCE,
+    added_mass,
     bearing_factor,
     drag_factor,
     extra_force,
@@ -169,6 +171,12 @@ def run_one(row, t_max, out, trace, trace_stride):
     radius = 0.5 * row[DIAM]
     v_prim0, m_prim, bearing_radius, face = rock_collision(
         v0, rigid, m_prim, m_pl, radius, row[ROCK_D], row[ROCK_M], row[ROCK_BLUNT])
+    if HAS_ADDED_MASS:
+        # Soil swept up by the nose at impact joins the primary: momentum is kept.
+        m_soil = added_mass(row, theta)
+        m_struck = m_prim + m_pl if rigid else m_prim
+        v_prim0 = v_prim0 * m_struck / (m_struck + m_soil)
+        m_prim += m_soil
     v_pl0 = v_prim0 if rigid else v0
     m_tot = m_prim + m_pl
     area = math.pi * bearing_radius * bearing_radius

@@ -14,6 +14,7 @@ Hook signatures (``row`` is the impact's input row, see :mod:`penrisk.core.layou
 - ``drag_factor(z, v, row, theta)``: multiplies the dispersion drag at depth ``z`` [-].
 - ``extra_force(z, v, z_max, row, theta)``: a force added to ``F_soil`` [N], positive
   resisting downward motion.
+- ``added_mass(row, theta)``: soil mass that joins the primary at impact [kg].
 """
 
 from numba import njit
@@ -21,6 +22,7 @@ from numba import njit
 BEARING_VARIES = False
 DRAG_VARIES = False
 HAS_EXTRA_FORCE = False
+HAS_ADDED_MASS = False
 
 
 @njit(cache=True)
@@ -35,4 +37,9 @@ def drag_factor(z, v, row, theta):
 
 @njit(cache=True)
 def extra_force(z, v, z_max, row, theta):
+    return 0.0
+
+
+@njit(cache=True)
+def added_mass(row, theta):
     return 0.0

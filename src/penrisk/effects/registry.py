@@ -23,7 +23,7 @@ from pathlib import Path
 
 from penrisk._util import did_you_mean
 
-HOOKS = ("extra_force", "bearing_factor", "drag_factor")
+HOOKS = ("extra_force", "bearing_factor", "drag_factor", "added_mass")
 _BLOCK_START = "# >>> effect hooks"
 _BLOCK_END = "# <<< effect hooks"
 
@@ -220,6 +220,8 @@ class Model:
                     lines.append(f"from {fn.__module__} import {fn.__name__} as {alias}")
                 if e.signature == "zvt":
                     args = f"z, v, {th}"
+                elif hook == "added_mass":
+                    args = f"row, {th}"
                 elif hook == "extra_force":
                     args = f"z, v, z_max, row, {th}"
                 else:
@@ -228,12 +230,15 @@ class Model:
         lines.append(f"BEARING_VARIES = {bool(calls['bearing_factor'])}")
         lines.append(f"DRAG_VARIES = {bool(calls['drag_factor'])}")
         lines.append(f"HAS_EXTRA_FORCE = {bool(calls['extra_force'])}")
+        lines.append(f"HAS_ADDED_MASS = {bool(calls['added_mass'])}")
         lines += ["", "", "@_njit(cache=True)", "def extra_force(z, v, z_max, row, theta):",
                   f"    return {' + '.join(calls['extra_force']) or '0.0'}",
                   "", "", "@_njit(cache=True)", "def bearing_factor(z, v, row, theta):",
                   f"    return {' * '.join(calls['bearing_factor']) or '1.0'}",
                   "", "", "@_njit(cache=True)", "def drag_factor(z, v, row, theta):",
-                  f"    return {' * '.join(calls['drag_factor']) or '1.0'}", ""]
+                  f"    return {' * '.join(calls['drag_factor']) or '1.0'}",
+                  "", "", "@_njit(cache=True)", "def added_mass(row, theta):",
+                  f"    return {' + '.join(calls['added_mass']) or '0.0'}", ""]
         return "\n".join(lines) + "\n"
 
 

@@ -1,0 +1,36 @@
+"""``tilt_loss``: energy absorbed by the body rotating out of vertical.
+
+Feldmann et al. (section 3.8) explain the model's over-predicted depth and penetration
+time in stone-free sand by the penetrator starting "to rotate out of its vertical
+alignment thus introducing a lateral motion component ... contributing to the actual
+energy absorption which is not accounted in the simple semi-empirical model".  A tilted
+shaft pushes soil sideways along its embedded length; taking the lateral soil reaction as
+drag-like (``rho v^2`` per area) on the embedded projection, and the tilt as growing with
+the embedded fraction of the body, the extra resistance while moving down is
+
+    F_tilt = C_t rho A v^2 (e / L_body),   e = min(z, L_body)
+
+so it vanishes at the surface, grows with depth and speed (shape ``z v^2``), and is zero on
+rebound.
+
+Parameters
+----------
+C_t : lateral loss coefficient [-]; bounds [0, 20].
+"""
+
+import math
+
+from numba import njit
+
+from penrisk.core.layout import DIAM, L_BODY, RHO
+
+
+@njit(cache=True)
+def force(z, v, z_max, row, theta):
+    """``F_tilt`` [N], resisting downward motion."""
+    if v <= 0.0 or z <= 0.0:
+        return 0.0
+    length = row[L_BODY]
+    embedded = z if z < length else length
+    r = 0.5 * row[DIAM]
+    return theta[0] * row[RHO] * math.pi * r * r * v * v * embedded / length

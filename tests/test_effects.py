@@ -1,0 +1,120 @@
+"""Effects: named, switchable terms compiled into the kernel; user effects from a file."""
+
+import textwrap
+
+import pytest
+
+import penrisk
+from penrisk.effects.registry import EffectError, get_effect
+from penrisk.effects.user import load_effects_file
+from penrisk.presets import LAB, MARS_DEM, MML, WF34
+
+IMPACT = penrisk.Impact(LAB, WF34, 9.6)
+BASE = penrisk.simulate(IMPACT, trace=False)
+
+# Parameters that switch each effect's physics off (the "neglect" limit of its law).
+NEUTRAL = {"depth_hardening": [1e12], "tilt_loss": [0.0], "rate_strength": [1e12],
+           "cohesion": [0.0], "added_mass": [0.0]}
+# Direction each effect moves the depth at its initial parameters.
+SHALLOWER = {"depth_hardening", "tilt_loss", "rate_strength", "cohesion"}
+
+
+@pytest.mark.parametrize("name", sorted(NEUTRAL))
+def test_effect_in_its_neutral_limit_is_the_baseline(name):
+    r = penrisk.simulate(IMPACT, model=penrisk.Model([name]), theta=NEUTRAL[name], trace=False)
+    assert r.depth_m == pytest.approx(BASE.depth_m, rel=1e-9)
+    assert r.payload_peak_g == pytest.approx(BASE.payload_peak_g, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["nose_ogive", "depth_hardening", "tilt_loss", "rate_strength",
+                                  "cohesion", "added_mass"])
+def test_effect_changes_the_impact_and_keeps_the_energy_balance(name):
+    r = penrisk.simulate(IMPACT, model=penrisk.Model([name]), trace=False)
+    if name in SHALLOWER:
+        assert r.depth_m < BASE.depth_m - 0.005
+    elif name == "nose_ogive":  # less area at first contact: deeper, softer
+        assert r.depth_m > BASE.depth_m and r.payload_peak_g < BASE.payload_peak_g
+    else:  # added mass: a velocity drop at contact loads the limiter harder
+        assert r.payload_peak_g > BASE.payload_peak_g
+    assert abs(r.energy_residual) < 1e-6
+    assert get_effect(name).reference
+
+
+def test_effects_compose_and_name_their_parameters():
+    m = penrisk.Model(["depth_hardening", "tilt_loss"])
+    assert m.param_names == ["depth_hardening.h", "tilt_loss.C_t"]
+    both = penrisk.simulate(IMPACT, model=m, theta=[2.0, 1.0], trace=False).depth_m
+    one = penrisk.simulate(IMPACT, model=penrisk.Model(["depth_hardening"]), theta=[2.0],
+                           trace=False).depth_m
+    assert both < one < BASE.depth_m
+
+
+def test_nose_ogive_area_law_matches_the_tangent_ogive_geometry():
+    from penrisk.effects.nose_ogive import area_factor
+    row = penrisk.impact_row(IMPACT)
+    assert area_factor(0.0, 1.0, row, row[:0]) == 0.0
+    assert area_factor(0.28, 1.0, row, row[:0]) == pytest.approx(1.0)
+    # Half-way along the nose: rho = sqrt(R^2 - (L/2)^2) - (R - r).
+    rho = (0.442**2 - 0.14**2) ** 0.5 - (0.442 - 0.1)
+    assert area_factor(0.14, 1.0, row, row[:0]) == pytest.approx((rho / 0.1) ** 2, rel=1e-12)
+
+
+def test_unknown_effect_suggests_the_closest():
+    with pytest.raises(EffectError, match=r"unknown effect 'depth_hardenin' \(did you mean "
+                                          r"'depth_hardening'\?\)"):
+        penrisk.Model(["depth_hardenin"])
+
+
+def test_theta_of_the_wrong_length_is_refused():
+    with pytest.raises(penrisk.ParameterError, match=r"takes 1 effect parameters"):
+        penrisk.simulate(IMPACT, model=penrisk.Model(["tilt_loss"]), theta=[1.0, 2.0])
+
+
+DURICRUST = '''
+import math
+import penrisk
+
+@penrisk.effect(name="duricrust", params={"F0": (500.0, 0.0, 5e4), "h": (0.05, 0.005, 0.5)})
+def duricrust(z, v, theta):
+    """Cemented surface crust: extra force [N], fading with depth z [m] over h [m]."""
+    return theta[0] * math.exp(-z / theta[1]) if v > 0.0 else 0.0
+'''
+
+
+def test_user_effect_file_compiles_into_the_kernel(tmp_path):
+    path = tmp_path / "my_effect.py"
+    path.write_text(DURICRUST)
+    (effect,) = load_effects_file(path)
+    m = penrisk.Model([effect])
+    assert m.param_names == ["duricrust.F0", "duricrust.h"]
+    off = penrisk.simulate(IMPACT, model=m, theta=[0.0, 0.05], trace=False)
+    on = penrisk.simulate(IMPACT, model=m, theta=[3000.0, 0.1], trace=False)
+    assert off.depth_m == pytest.approx(BASE.depth_m, rel=1e-12)
+    assert on.depth_m < off.depth_m - 0.01
+    r = penrisk.simulate(IMPACT, model=m, theta=[3000.0, 0.1])
+    assert r.trace.F_eff_N.values.max() == pytest.approx(3000.0, rel=1e-3)
+
+
+@pytest.mark.parametrize("body, message", [
+    ("x = 1\n", "declares no effect"),
+    ("import os\nimport penrisk\n@penrisk.effect(name='bad', params={'a': (1.0, 0.0, 2.0)})\n"
+     "def bad(z, v, theta):\n    return float(len(os.listdir('.')))\n",
+     "does not compile with numba"),
+    ("import penrisk\n@penrisk.effect(name='nanny', params={'a': (1.0, 0.0, 2.0)})\n"
+     "def nanny(z, v, theta):\n    return float('nan')\n", "returned nan"),
+    ("import penrisk\n@penrisk.effect(name='nobounds', params={'a': 1.0})\n"
+     "def nobounds(z, v, theta):\n    return 0.0\n", r"give \(initial, lower, upper\)"),
+    ("raise RuntimeError('boom')\n", "failed to import: RuntimeError: boom"),
+])
+def test_bad_effect_files_get_clear_errors(tmp_path, body, message):
+    path = tmp_path / "eff.py"
+    path.write_text(textwrap.dedent(body))
+    with pytest.raises(EffectError, match=message):
+        load_effects_file(path)
+
+
+def test_effects_run_in_a_batch_on_mars():
+    m = penrisk.Model(["nose_ogive", "depth_hardening"])
+    out = penrisk.simulate_batch({"v0_mps": [40.0, 50.0, 60.0]},
+                                 base=penrisk.Impact(MML, MARS_DEM, 50.0), model=m)
+    assert (out["depth_m"] > 0).all() and not out["diverged"].any()
