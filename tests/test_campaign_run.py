@@ -213,3 +213,15 @@ def test_bad_config_is_refused_before_compute_naming_key_and_file(tmp_path, case
     with pytest.raises(CampaignConfigError, match=message) as exc:
         load_campaign(path)
     assert str(path) in str(exc.value)
+
+
+def test_design_grid_over_several_keys_covers_every_combination(tmp_path):
+    extra = ('\n[design]\n"limiter.f_lim_N" = [15000.0, 24500.0, 30000.0]\n'
+             '"limiter.stroke_m" = [0.05, 0.0864]\n')
+    cfg = load_campaign(_config(tmp_path, samples=24 * 4, chunk=50, extra=extra))
+    assert len(cfg.designs) == 6
+    run_campaign(cfg, tmp_path / "d.nc", progress=False)
+    data, _ = _data(tmp_path / "d.nc")
+    pairs = set(zip(data["design"], data["limiter.f_lim_N"], data["limiter.stroke_m"]))
+    assert pairs == {(k, d["limiter.f_lim_N"], d["limiter.stroke_m"]) for k, d in enumerate(cfg.designs)}
+    assert np.all(np.bincount(data["design"]) == 16)

@@ -119,8 +119,9 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
             table[_COLUMN[name]][:] = values
         if not dist.is_fixed:
             out[name] = np.asarray(values, dtype=float)
-    for k, values in cfg.design.items():
-        col = np.asarray(values, dtype=float)[design]
+    grid = cfg.designs
+    for k in cfg.design:
+        col = np.asarray([d[k] for d in grid], dtype=float)[design]
         if k == "impact.rock_density_kgm3":
             rock_density = col
         else:

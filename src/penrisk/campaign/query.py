@@ -1,0 +1,491 @@
+"""Questions a campaign result answers: per terrain (and design), how likely is success?
+
+>>> from penrisk.campaign.query import query, format_query
+>>> answer = query("result.nc", terrain="viking_like")
+>>> print(format_query(answer))
+
+For every (terrain, design) cell selected, :func:`query` gives the probability of success
+with its 95 % interval (Wilson for random and Latin-hypercube sampling, or
+Clopper-Pearson on request; a Student t interval over the randomised replicates for
+scrambled Sobol), the depth bandwidth, payload peak g and limiter crush statistics, and
+the failure modes two ways:
+
+- ``failure_modes``: the *first* cause of each sample (the ``failure_mode`` codes, which
+  are mutually exclusive: with success they sum to 1);
+- ``conditions``: the marginal probability of each condition (too shallow, too deep,
+  over-g, limiter bottomed, rock hit, numerical), several of which can apply to one sample.
+
+Everything is computed from the result's variables and attributes alone.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from penrisk._util import did_you_mean
+from penrisk.campaign.engine import FAILURE_MODES
+from penrisk.campaign.stats import clopper_pearson, success_interval
+from penrisk.errors import InputError
+
+DEPTH_PERCENTILES = (1, 5, 50, 95, 99)
+CONDITIONS = ("too_shallow", "too_deep", "over_g", "bottomed", "rock_hit", "numerical")
+INTERVAL_METHODS = ("wilson", "clopper-pearson")
+_CP_NAME = "Clopper-Pearson exact binomial interval (95 %)"
+
+
+class ResultError(InputError):
+    """A result file is missing, unreadable, or not a penrisk campaign result."""
+
+
+class QueryError(InputError):
+    """A query names a terrain or design the result does not have."""
+
+
+# ------------------------------------------------------------------------------ opening
+
+def open_result(path: str | Path):
+    """Open a campaign result (netCDF through h5netcdf) as a lazy :class:`xarray.Dataset`.
+
+    Raises :class:`ResultError` (an :class:`~penrisk.errors.InputError`) if the file is
+    missing, is not netCDF/HDF5, or is not a penrisk campaign result (no ``campaign``
+    attribute).
+    """
+    import xarray as xr
+
+    path = Path(path)
+    if not path.exists():
+        hint = ""
+        if path.with_name(path.name + ".partial").is_dir():
+            hint = (f"; {path}.partial/ holds an unfinished run: finish it with "
+                    "`penrisk run CONFIG -o RESULT --resume`")
+        raise ResultError(f"result file {path} ({path.resolve()}) does not exist{hint}")
+    if path.is_dir():
+        raise ResultError(f"{path} is a directory, not a campaign result file (RESULT.nc)")
+    try:
+        ds = xr.open_dataset(path, engine="h5netcdf")
+    except Exception as exc:  # h5py/h5netcdf raise OSError, ValueError, ... for non-HDF5 files
+        raise ResultError(f"{path} is not a readable netCDF file ({type(exc).__name__}: {exc}); "
+                          "a campaign result is written by `penrisk run`") from None
+    missing = [v for v in ("terrain", "design", "success", "failure_mode", "depth_m")
+               if v not in ds.variables]
+    if "campaign" not in ds.attrs or missing:
+        ds.close()
+        what = "no 'campaign' attribute" if "campaign" not in ds.attrs else \
+            f"no variable {', '.join(missing)}"
+        raise ResultError(f"{path} is not a penrisk campaign result ({what}); a campaign "
+                          "result is written by `penrisk run CAMPAIGN.toml -o RESULT.nc`")
+    return ds
+
+
+def _dataset(ds_or_path):
+    """``(dataset, opened here?)``."""
+    if isinstance(ds_or_path, (str, Path)):
+        return open_result(ds_or_path), True
+    if "campaign" not in getattr(ds_or_path, "attrs", {}):
+        raise ResultError("the dataset is not a penrisk campaign result (no 'campaign' attribute)")
+    return ds_or_path, False
+
+
+# ------------------------------------------------------------------------------ metadata
+
+def _plain(v):
+    if isinstance(v, bytes):
+        return v.decode()
+    return v.item() if hasattr(v, "item") and np.ndim(v) == 0 else v
+
+
+def _json_attr(ds, name, default):
+    raw = ds.attrs.get(name)
+    if raw is None:
+        return default
+    try:
+        return json.loads(_plain(raw))
+    except (TypeError, ValueError):
+        return default
+
+
+def _flag_names(ds, var, default):
+    meanings = ds[var].attrs.get("flag_meanings") if var in ds.variables else None
+    return str(_plain(meanings)).split() if meanings else list(default)
+
+
+def terrain_names(ds) -> list[str]:
+    """Terrain names in code order."""
+    return _flag_names(ds, "terrain", list(_json_attr(ds, "terrains", {})))
+
+
+def designs_of(ds) -> list[dict]:
+    """The design grid as a list of ``{dotted name: value}``; ``[{}]`` when there is none."""
+    designs = _json_attr(ds, "designs", None)
+    if not designs:
+        n = int(np.nanmax(ds["design"].values)) + 1 if ds.sizes.get("sample", 0) else 1
+        designs = [{} for _ in range(n)]
+    return designs
+
+
+def success_criteria(ds) -> dict:
+    a = ds.attrs
+    return {"depth_min_m": float(_plain(a.get("success_depth_min_m", math.nan))),
+            "depth_max_m": float(_plain(a.get("success_depth_max_m", math.nan))),
+            "payload_max_g": float(_plain(a.get("success_payload_max_g", math.nan))),
+            "no_bottoming": bool(_plain(a.get("success_no_bottoming", 1)))}
+
+
+def design_label(values: dict) -> str:
+    """``limiter.f_lim_N = 15000, limiter.stroke_m = 0.05``; ``(baseline)`` for no grid."""
+    if not values:
+        return "(baseline)"
+    return ", ".join(f"{k} = {v:g}" for k, v in values.items())
+
+
+def interval_name(ds, method: str = "wilson") -> str:
+    sampler = str(_plain(ds.attrs.get("sampler", "random")))
+    if method == "clopper-pearson" and sampler != "sobol":
+        return _CP_NAME + (", approximate for a Latin hypercube" if sampler == "lhs" else "")
+    return str(_plain(ds.attrs.get("confidence_interval", "Wilson score interval (95 %)")))
+
+
+# ------------------------------------------------------------------------------ numbers
+
+def _stats(x: np.ndarray, percentiles, extra=()) -> dict:
+    """NaN-safe min/percentiles/max (and ``mean``) over the finite values of ``x``."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    out = {"n_valid": int(x.size)}
+    keys = list(extra) + [f"p{p:g}" for p in percentiles]
+    if x.size == 0:
+        out.update({k: math.nan for k in keys})
+        return out
+    vals = np.percentile(x, percentiles)
+    for k in extra:
+        out[k] = float({"min": x.min, "max": x.max, "mean": x.mean}[k]())
+    for p, v in zip(percentiles, vals):
+        out[f"p{p:g}"] = float(v)
+    return out
+
+
+def _probability(flags: np.ndarray, replicate: np.ndarray, sampler: str, method: str) -> dict:
+    p, lo, hi = success_interval(flags, replicate, sampler, method=method)
+    k, n = int(np.count_nonzero(flags)), int(np.size(flags))
+    if sampler != "sobol" and n:  # the binomial bounds are exact there; drop round-off
+        lo = 0.0 if k == 0 else lo
+        hi = 1.0 if k == n else hi
+    elif n and k in (0, n):
+        # No event (or no non-event) in any replicate: the replicates' spread is zero and
+        # the t interval collapses to a point; no sample count proves p = 0 exactly, so
+        # give the exact binomial bound on the pooled samples instead.
+        lo, hi = clopper_pearson(k, n)
+        return {"n": k, "p": p, "low": lo, "high": hi,
+                "note": "no spread between replicates: Clopper-Pearson on the pooled samples"}
+    return {"n": k, "p": p, "low": lo, "high": hi}
+
+
+def _columns(ds) -> dict[str, np.ndarray]:
+    """The variables a query needs, as numpy arrays (read once)."""
+    n = ds.sizes.get("sample", 0)
+    def get(name, dtype=float, fill=0):
+        if name in ds.variables:
+            return np.asarray(ds[name].values).astype(dtype)
+        return np.full(n, fill, dtype=dtype)
+    col = {
+        "terrain": get("terrain", np.int64), "design": get("design", np.int64),
+        "replicate": get("replicate", np.int64),
+        "success": get("success", bool), "failure_mode": get("failure_mode", np.int64),
+        "depth_m": get("depth_m", float, np.nan),
+        "payload_peak_g": get("payload_peak_g", float, np.nan),
+        "crush_mm": get("crush_mm", float, np.nan),
+        "rock_hit": get("rock_hit", bool), "rock_diameter_m": get("rock_diameter_m"),
+        "bottomed": get("bottomed", bool),
+        "numerical": get("timed_out", bool) | get("diverged", bool),
+        "soil_class": get("soil_class", np.int64),
+    }
+    return col
+
+
+def _cell(col: dict, rows: np.ndarray, ds, crit: dict, sampler: str, method: str,
+          modes: list[str], soil_names: list[str]) -> dict:
+    rep = col["replicate"][rows]
+    prob = lambda flags: _probability(flags, rep, sampler, method)  # noqa: E731
+    depth, g = col["depth_m"][rows], col["payload_peak_g"][rows]
+    n = int(rows.size)
+    out: dict = {"n": n, "success": prob(col["success"][rows])}
+
+    out["depth_m"] = _stats(depth, DEPTH_PERCENTILES, extra=("min", "max"))
+    out["depth_m"] = {k: out["depth_m"][k] for k in ("n_valid", "min", "p1", "p5", "p50",
+                                                     "p95", "p99", "max")}
+    pg = _stats(g, (50, 95, 99), extra=("mean", "max"))
+    out["payload_peak_g"] = {k: pg[k] for k in ("n_valid", "mean", "p50", "p95", "p99", "max")}
+    cr = _stats(col["crush_mm"][rows], (95,), extra=("max",))
+    out["crush_mm"] = {k: cr[k] for k in ("p95", "max")}
+
+    fm = col["failure_mode"][rows]
+    out["failure_modes"] = {name: prob(fm == code) for code, name in enumerate(modes)
+                            if name != "none"}
+    with np.errstate(invalid="ignore"):
+        cond = {"too_shallow": depth < crit["depth_min_m"],
+                "too_deep": depth > crit["depth_max_m"],
+                "over_g": g > crit["payload_max_g"],
+                "bottomed": col["bottomed"][rows],
+                "rock_hit": col["rock_hit"][rows],
+                "numerical": col["numerical"][rows]}
+    out["conditions"] = {k: prob(v) for k, v in cond.items()}
+
+    hit = col["rock_hit"][rows]
+    d_hit = col["rock_diameter_m"][rows][hit]
+    s = col["success"][rows]
+    rd = _stats(d_hit, (50, 95), extra=("max",))
+    out["rocks"] = {
+        "hit_frequency": float(hit.mean()) if n else math.nan,
+        "n_hit": int(hit.sum()),
+        "p_success_given_rock_hit": float(s[hit].mean()) if hit.any() else math.nan,
+        "p_success_given_no_rock": float(s[~hit].mean()) if (~hit).any() else math.nan,
+        "rock_diameter_m_when_hit": {k: rd[k] for k in ("p50", "p95", "max")},
+    }
+    sc = col["soil_class"][rows]
+    counts = np.bincount(sc, minlength=len(soil_names)) if n else np.zeros(len(soil_names))
+    out["soil_mix_sampled"] = {name: (float(counts[i]) / n if n else math.nan)
+                               for i, name in enumerate(soil_names) if counts[i] > 0}
+    return out
+
+
+def query(ds_or_path, terrain: str | None = None, design: int | None = None,
+          method: str = "wilson") -> dict:
+    """Answer the campaign's questions for the selected terrain(s) and design(s).
+
+    Parameters
+    ----------
+    ds_or_path : a result path, or a dataset from :func:`open_result`
+    terrain : a terrain name; None: every terrain
+    design : a design index (row of the ``designs`` attribute); None: every design
+    method : ``"wilson"`` or ``"clopper-pearson"`` for random and Latin-hypercube
+        sampling (the Sobol sampler always uses its replicates)
+
+    Returns a JSON-ready dict: campaign metadata, ``cells`` (one per terrain x design,
+    terrains outermost) and, when the result has several designs and ``design`` is None,
+    ``best_design`` per terrain (the design with the highest success probability).
+    """
+    if method not in INTERVAL_METHODS:
+        raise QueryError(f"interval method {method!r}{did_you_mean(method, INTERVAL_METHODS)}; "
+                         f"one of {', '.join(INTERVAL_METHODS)}")
+    ds, opened = _dataset(ds_or_path)
+    try:
+        return _query(ds, terrain, design, method)
+    finally:
+        if opened:
+            ds.close()
+
+
+def _query(ds, terrain, design, method) -> dict:
+    names = terrain_names(ds)
+    designs = designs_of(ds)
+    if terrain is not None:
+        if terrain not in names:
+            raise QueryError(f"unknown terrain {terrain!r}{did_you_mean(terrain, names)}; the "
+                             f"result's terrains: {', '.join(names)}")
+        t_sel = [names.index(terrain)]
+    else:
+        t_sel = list(range(len(names)))
+    if design is not None:
+        if isinstance(design, bool) or not isinstance(design, (int, np.integer)) \
+                or not 0 <= design < len(designs):
+            listing = "; ".join(f"{i}: {design_label(d)}" for i, d in enumerate(designs))
+            raise QueryError(f"design {design!r} is out of range: the result has "
+                             f"{len(designs)} design{'s' if len(designs) != 1 else ''} "
+                             f"(0..{len(designs) - 1}): {listing}")
+        d_sel = [int(design)]
+    else:
+        d_sel = list(range(len(designs)))
+
+    sampler = str(_plain(ds.attrs.get("sampler", "random")))
+    crit = success_criteria(ds)
+    terr_meta = _json_attr(ds, "terrains", {})
+    modes = _flag_names(ds, "failure_mode", FAILURE_MODES)
+    soil_names = _flag_names(ds, "soil_class", list(_json_attr(ds, "soil_classes", {})))
+    col = _columns(ds)
+
+    # One stable sort by cell instead of a mask per cell: fast for millions of samples.
+    key = col["terrain"] * len(designs) + col["design"]
+    order = np.argsort(key, kind="stable")
+    bounds = np.searchsorted(key[order], np.arange(len(names) * len(designs) + 1))
+
+    cells = []
+    for t in t_sel:
+        meta = terr_meta.get(names[t], {})
+        for d in d_sel:
+            c = t * len(designs) + d
+            rows = order[bounds[c]:bounds[c + 1]]
+            cell = {"terrain": names[t], "design": d, "design_values": designs[d],
+                    "rock_abundance": meta.get("rock_abundance", _rock_abundance(ds, rows)),
+                    "soil_mix": meta.get("soils", {}),
+                    "description": meta.get("description", "")}
+            cell.update(_cell(col, rows, ds, crit, sampler, method, modes, soil_names))
+            cells.append(cell)
+
+    out = {
+        "campaign": str(_plain(ds.attrs.get("campaign", ""))),
+        "description": str(_plain(ds.attrs.get("description", ""))),
+        "samples": int(ds.sizes.get("sample", 0)),
+        "sampler": sampler,
+        "replicates": int(_plain(ds.attrs.get("replicates", 0))),
+        "seed": _plain(ds.attrs.get("seed")),
+        "config_hash": str(_plain(ds.attrs.get("config_hash", ""))),
+        "confidence_interval": interval_name(ds, method),
+        "confidence_level": 0.95,
+        "success_criteria": crit,
+        "terrains": names,
+        "designs": designs,
+        "selection": {"terrain": terrain, "design": design},
+        "cells": cells,
+    }
+    if len(designs) > 1 and design is None:
+        out["best_design"] = {}
+        for t in t_sel:
+            mine = [c for c in cells if c["terrain"] == names[t] and c["n"] > 0]
+            if not mine:
+                continue
+            best = max(mine, key=lambda c: (c["success"]["p"], -c["design"]))
+            out["best_design"][names[t]] = {"design": best["design"],
+                                            "design_values": best["design_values"],
+                                            "success": best["success"]}
+    return out
+
+
+def _rock_abundance(ds, rows):
+    if "rock_abundance" in ds.variables and rows.size:
+        return float(ds["rock_abundance"].values[rows[0]])
+    return math.nan
+
+
+# ------------------------------------------------------------------------------ text
+
+def _f(v, fmt=".3f"):
+    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+
+def _pct(v):
+    return "n/a" if v is None or not math.isfinite(v) else f"{100 * v:.1f} %"
+
+
+def _ci(p: dict) -> str:
+    return f"{_f(p['p'])} [{_f(p['low'])}, {_f(p['high'])}]"
+
+
+def _top_mode(cell: dict) -> tuple[str, float]:
+    modes = cell["failure_modes"]
+    if not modes:
+        return "-", math.nan
+    name = max(modes, key=lambda k: modes[k]["p"] if math.isfinite(modes[k]["p"]) else -1)
+    if not modes[name]["n"]:
+        return "-", 0.0
+    return name, modes[name]["p"]
+
+
+def format_query(result: dict) -> str:
+    """Readable text of a :func:`query` answer, one block per cell."""
+    crit = result["success_criteria"]
+    lines = [f"campaign {result['campaign']}: {result['samples']} samples, sampler "
+             f"{result['sampler']}" + (f" ({result['replicates']} replicates)"
+                                       if result["sampler"] == "sobol" else ""),
+             f"success: depth {crit['depth_min_m']:g}..{crit['depth_max_m']:g} m, payload peak "
+             f"<= {crit['payload_max_g']:g} g" + (", limiter must not bottom"
+                                                   if crit["no_bottoming"] else ""),
+             f"intervals: {result['confidence_interval']}"]
+    several = len(result["designs"]) > 1
+    for cell in result["cells"]:
+        lines.append("")
+        head = cell["terrain"]
+        if several:
+            head += f"  design {cell['design']}: {design_label(cell['design_values'])}"
+        lines.append(head)
+        if cell.get("description"):
+            lines.append(f"  {cell['description']}")
+        mix = ", ".join(f"{k} {_pct(v)}" for k, v in cell["soil_mix"].items())
+        real = ", ".join(f"{k} {_pct(v)}" for k, v in cell["soil_mix_sampled"].items())
+        lines.append(f"  rock abundance k = {_f(cell['rock_abundance'], '.3g')}; soils: {mix or '-'}"
+                     + (f" (sampled: {real})" if real else ""))
+        s = cell["success"]
+        lines.append(f"  {cell['n']} samples   P(success) = {_ci(s)}")
+        if cell["n"] == 0:
+            continue
+        d = cell["depth_m"]
+        lines.append("  depth [m]        " + "  ".join(
+            f"{k} {_f(d[k])}" for k in ("min", "p1", "p5", "p50", "p95", "p99", "max"))
+            + (f"   ({cell['n'] - d['n_valid']} without a depth)" if d["n_valid"] < cell["n"] else ""))
+        g = cell["payload_peak_g"]
+        lines.append("  payload peak [g] " + "  ".join(
+            f"{k} {_f(g[k], '.4g')}" for k in ("mean", "p50", "p95", "p99", "max")))
+        c = cell["crush_mm"]
+        lines.append(f"  crush [mm]       p95 {_f(c['p95'], '.1f')}  max {_f(c['max'], '.1f')}")
+        lines.append("  failure modes (first cause; with success they sum to 1):")
+        width = max(len(k) for k in list(cell["failure_modes"]) + list(cell["conditions"]))
+        for k, p in cell["failure_modes"].items():
+            lines.append(f"    {k:<{width}}  {_ci(p)}   n = {p['n']}")
+        lines.append("  conditions (marginal; several can apply to one sample):")
+        for k, p in cell["conditions"].items():
+            lines.append(f"    {k:<{width}}  {_ci(p)}   n = {p['n']}")
+        r = cell["rocks"]
+        rock = f"  rocks: met one in {_pct(r['hit_frequency'])} of samples"
+        if r["n_hit"]:
+            rock += (f" (diameter p50 {_f(r['rock_diameter_m_when_hit']['p50'], '.2f')} m, max "
+                     f"{_f(r['rock_diameter_m_when_hit']['max'], '.2f')} m); P(success | rock) "
+                     f"{_f(r['p_success_given_rock_hit'])}, P(success | no rock) "
+                     f"{_f(r['p_success_given_no_rock'])}")
+        lines.append(rock)
+    best = result.get("best_design")
+    if best:
+        lines.append("")
+        lines.append("best design per terrain (highest P(success)):")
+        width = max(len(t) for t in best)
+        for t, b in best.items():
+            lines.append(f"  {t:<{width}}  design {b['design']} ({design_label(b['design_values'])})"
+                         f"  P(success) = {_ci(b['success'])}")
+    return "\n".join(lines)
+
+
+def summarize_text(ds_or_path) -> str:
+    """The compact table ``penrisk run`` prints: one line per terrain (x design)."""
+    ds, opened = _dataset(ds_or_path)
+    try:
+        result = _query(ds, None, None, "wilson")
+    finally:
+        if opened:
+            ds.close()
+    several = len(result["designs"]) > 1
+    crit = result["success_criteria"]
+    header = ["terrain"] + (["design"] if several else []) + \
+        ["n", "P(success) [95% CI]", "depth p1/p50/p99 [m]", "payload p99 [g]", "top failure mode"]
+    rows = []
+    for c in result["cells"]:
+        d = c["depth_m"]
+        mode, p = _top_mode(c)
+        rows.append([c["terrain"]] + ([str(c["design"])] if several else []) + [
+            str(c["n"]), _ci(c["success"]),
+            f"{_f(d['p1'], '.2f')}/{_f(d['p50'], '.2f')}/{_f(d['p99'], '.2f')}",
+            _f(c["payload_peak_g"]["p99"], ".4g"),
+            mode if mode == "-" else f"{mode} ({_f(p, '.3f')})"])
+    widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
+    right = {header.index("n"), header.index("payload p99 [g]")}
+    def fmt(r):
+        return "  ".join(x.rjust(w) if i in right else x.ljust(w)
+                         for i, (x, w) in enumerate(zip(r, widths))).rstrip()
+    lines = [f"{result['campaign']}: {result['samples']} samples ({result['sampler']}); success = "
+             f"depth {crit['depth_min_m']:g}..{crit['depth_max_m']:g} m, payload <= "
+             f"{crit['payload_max_g']:g} g" + (", no bottoming" if crit["no_bottoming"] else ""),
+             f"intervals: {result['confidence_interval']}",
+             fmt(header), fmt(["-" * w for w in widths])]
+    lines += [fmt(r) for r in rows]
+    if several:
+        lines.append("designs: " + "; ".join(f"{i}: {design_label(v)}"
+                                             for i, v in enumerate(result["designs"])))
+        lines.append("best: " + "; ".join(f"{t} -> design {b['design']} ({_f(b['success']['p'])})"
+                                          for t, b in result.get("best_design", {}).items()))
+    return "\n".join(lines)
+
+
+__all__ = ["CONDITIONS", "QueryError", "ResultError", "design_label", "designs_of",
+           "format_query", "open_result", "query", "success_criteria", "summarize_text",
+           "terrain_names"]

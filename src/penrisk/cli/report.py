@@ -1,0 +1,44 @@
+"""``penrisk report``: the pictures of a campaign result, with a summary, in one directory."""
+
+from __future__ import annotations
+
+HELP = "draw a campaign result's figures (PNG) with summary.json and index.md into a directory"
+DESCRIPTION = """\
+Draw the pictures of a campaign result (penrisk run) into DIR:
+
+  depth_distributions.png        depth density per terrain, success window shaded,
+                                 p1/p50/p99 marked
+  peak_g_vs_depth.png            payload peak g against depth per terrain, success window
+                                 as a rectangle, bottomed limiters marked
+  success_vs_rock_abundance.png  P(success) with its 95 % interval against rock abundance
+                                 (one line per design)
+  failure_modes.png              success and first failure cause, stacked, per terrain
+                                 (and design)
+
+with summary.json (the penrisk query answer for every terrain and design) and index.md
+(the figures with one sentence each).  DIR is created if missing; its parent must exist.
+
+examples:
+  penrisk report mml.nc -o report/
+"""
+
+
+def configure(p):
+    p.add_argument("result", metavar="RESULT.nc", help="campaign result written by penrisk run")
+    p.add_argument("-o", "--output", metavar="DIR", required=True,
+                   help="directory for the figures (created if missing)")
+
+
+def run(args) -> int:
+    from penrisk.campaign.query import open_result
+    from penrisk.plotting.campaign import write_report
+
+    ds = open_result(args.result)  # a missing or foreign file fails before DIR is made
+    try:
+        written = write_report(ds, args.output, result_name=str(args.result))
+    finally:
+        ds.close()
+    print(f"report written to {args.output}:")
+    for name in written:
+        print(f"  {name}")
+    return 0

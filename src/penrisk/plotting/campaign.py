@@ -1,0 +1,416 @@
+"""Pictures of a campaign result: depth distributions, peak g against depth, success
+against rock abundance, failure modes; and :func:`write_report`, which draws them all.
+
+Every function takes a result (a path, or a dataset from
+:func:`penrisk.campaign.query.open_result`) and an output path, draws on matplotlib's Agg
+canvas directly (no pyplot, no global backend change) and writes the PNG atomically.
+Functions that show probabilities take an optional ``summary`` (a
+:func:`penrisk.campaign.query.query` answer) so a report computes it once.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from penrisk.io.files import atomic_path
+
+FIGURES = {
+    "depth_distributions.png":
+        "Depth distribution per terrain (density of final nose depth), with the success depth "
+        "window shaded and the 1st, 50th and 99th percentiles marked.",
+    "peak_g_vs_depth.png":
+        "Payload peak deceleration against depth for every sample, per terrain, with the "
+        "success window drawn as a rectangle and samples whose limiter bottomed marked x.",
+    "success_vs_rock_abundance.png":
+        "Probability of success with its 95 % confidence interval against each terrain's rock "
+        "abundance (one line per design where the campaign sweeps a design grid).",
+    "failure_modes.png":
+        "Outcome of every terrain (and design) as stacked bars: success and the first failure "
+        "cause of the rest, which together sum to 1.",
+}
+
+_MODE_COLOURS = {"success": "#2ca02c", "too_shallow": "#8c564b", "too_deep": "#1f77b4",
+                 "over_g": "#d62728", "bottomed": "#ff7f0e", "rock_hit": "#7f7f7f",
+                 "numerical": "#9467bd"}
+_WINDOW = "#2ca02c"
+_DPI = 110
+_MAX_POINTS = 12000  # per panel of the scatter plot
+
+
+# ------------------------------------------------------------------------------ helpers
+
+def _open(ds_or_path):
+    from penrisk.campaign.query import _dataset
+    return _dataset(ds_or_path)
+
+
+def _figure(w, h):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(w, h), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=_DPI)
+    return path
+
+
+def _arrays(ds, names):
+    return {n: np.asarray(ds[n].values) for n in names if n in ds.variables}
+
+
+def _title(ds, what: str) -> str:
+    from penrisk.campaign.query import _plain
+    return f"{_plain(ds.attrs.get('campaign', ''))}: {what} ({ds.sizes.get('sample', 0)} samples, " \
+           f"{_plain(ds.attrs.get('sampler', ''))} sampling)"
+
+
+def _design_labels(designs) -> list[str]:
+    from penrisk.campaign.query import design_label
+    return [f"design {i}: {design_label(d)}" for i, d in enumerate(designs)]
+
+
+# Category colours for samples: the tab10 cycle without its green, kept for the window.
+_PALETTE = ("C0", "C1", "C4", "C3", "C5", "C6", "C8", "C9", "C7")
+
+
+def _colour(k: int) -> str:
+    return _PALETTE[k % len(_PALETTE)]
+
+
+def _grid(n: int, max_cols: int = 2) -> tuple[int, int]:
+    cols = 1 if n == 1 else min(max_cols, n)
+    return -(-n // cols), cols
+
+
+# ------------------------------------------------------------------------------ figures
+
+def plot_depth_distributions(ds_or_path, path, summary: dict | None = None) -> Path:
+    """One panel per terrain: the density of depth (one step line per design), the success
+    window shaded, p1/p50/p99 marked, and P(success) written in the corner."""
+    from penrisk.campaign.query import designs_of, query, success_criteria, terrain_names
+
+    ds, opened = _open(ds_or_path)
+    try:
+        names, designs, crit = terrain_names(ds), designs_of(ds), success_criteria(ds)
+        summary = summary or query(ds)
+        a = _arrays(ds, ("terrain", "design", "depth_m"))
+        depth = a["depth_m"].astype(float)
+        finite = np.isfinite(depth)
+        hi = max(float(np.max(depth[finite])) if finite.any() else 1.0, crit["depth_max_m"])
+        bins = np.linspace(0.0, hi * 1.03, 81)
+        fig = _figure(9.5, 1.2 + 2.3 * len(names))
+        axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
+        cells = {(c["terrain"], c["design"]): c for c in summary["cells"]}
+        several = len(designs) > 1
+        for t, (ax, name) in enumerate(zip(axes, names)):
+            ax.axvspan(crit["depth_min_m"], crit["depth_max_m"], color=_WINDOW, alpha=0.13,
+                       lw=0, label="success depth window")
+            notes = []
+            for d in range(len(designs)):
+                m = (a["terrain"] == t) & (a["design"] == d) & finite
+                colour = _colour(d)
+                if m.any():
+                    ax.hist(depth[m], bins=bins, density=True, histtype="step", lw=1.4,
+                            color=colour, label=_design_labels(designs)[d] if several
+                            else "depth density")
+                cell = cells.get((name, d))
+                if cell is None or not cell["n"]:
+                    continue
+                q = cell["depth_m"]
+                for k, ls in (("p1", ":"), ("p50", "--"), ("p99", ":")):
+                    if math.isfinite(q[k]):
+                        ax.axvline(q[k], color=colour, ls=ls, lw=1.0)
+                        if not several:
+                            ax.annotate(f"{k} {q[k]:.2f} m", (q[k], 1.0),
+                                        xycoords=("data", "axes fraction"), xytext=(3, -3),
+                                        textcoords="offset points", ha="left", va="top",
+                                        fontsize=8, color="0.2", rotation=90,
+                                        bbox=dict(facecolor="white", alpha=0.75, lw=0, pad=0.5))
+                s = cell["success"]
+                notes.append((f"d{d}: " if several else "") +
+                             f"P(success) {s['p']:.3f} [{s['low']:.3f}, {s['high']:.3f}]")
+            ax.text(0.99, 0.95, "\n".join(notes), transform=ax.transAxes, ha="right", va="top",
+                    fontsize=8.5, bbox=dict(facecolor="white", alpha=0.8, lw=0))
+            k = cells.get((name, 0), {}).get("rock_abundance", math.nan)
+            ax.set_title(f"{name}   (rock abundance k = {k:.2g})", fontsize=10, loc="left")
+            ax.set_ylabel("density [1/m]")
+            ax.set_ylim(bottom=0.0)
+        axes[-1].set_xlabel("final depth of the nose tip [m]")
+        axes[-1].set_xlim(bins[0], bins[-1])
+        handles, labels = axes[0].get_legend_handles_labels()
+        if several:
+            from matplotlib.lines import Line2D
+            handles += [Line2D([], [], color="0.3", ls="--"), Line2D([], [], color="0.3", ls=":")]
+            labels += ["p50", "p1 / p99"]
+            fig.legend(handles, labels, loc="outside lower center", ncol=min(3, len(labels)),
+                       fontsize=8.5)
+        else:
+            axes[0].legend(handles, labels, loc="center right", fontsize=8.5)
+        fig.suptitle(_title(ds, "depth distributions"), fontsize=11)
+        return _save(fig, path)
+    finally:
+        if opened:
+            ds.close()
+
+
+def plot_peak_g_vs_depth(ds_or_path, path) -> Path:
+    """Payload peak g against depth per terrain (log g axis where the spread is wide):
+    points coloured by soil class (or by design), bottomed samples marked, the success
+    window drawn as a rectangle depth_min..depth_max x 0..payload_max_g."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Rectangle
+
+    from penrisk.campaign.query import _flag_names, designs_of, success_criteria, terrain_names
+
+    ds, opened = _open(ds_or_path)
+    try:
+        names, designs, crit = terrain_names(ds), designs_of(ds), success_criteria(ds)
+        a = _arrays(ds, ("terrain", "design", "depth_m", "payload_peak_g", "bottomed",
+                         "soil_class"))
+        depth, g = a["depth_m"].astype(float), a["payload_peak_g"].astype(float)
+        bottomed = a.get("bottomed", np.zeros(depth.size)).astype(bool)
+        finite = np.isfinite(depth) & np.isfinite(g) & (g > 0)
+        several = len(designs) > 1
+        if several:
+            group, group_names = a["design"].astype(int), _design_labels(designs)
+        else:
+            group = a.get("soil_class", np.zeros(depth.size)).astype(int)
+            group_names = _flag_names(ds, "soil_class", ["soil"])
+        g_lo = float(np.min(g[finite])) if finite.any() else 1.0
+        g_hi = float(np.max(g[finite])) if finite.any() else crit["payload_max_g"]
+        log = g_hi / max(g_lo, 1e-9) > 30.0
+        ylim = (g_lo / 1.5, g_hi * 1.5) if log else (0.0, max(g_hi, crit["payload_max_g"]) * 1.08)
+        d_hi = max(float(np.max(depth[finite])) if finite.any() else 1.0, crit["depth_max_m"])
+        rows, cols = _grid(len(names))
+        fig = _figure(6.0 * cols, 1.0 + 3.9 * rows)
+        axes = fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False).ravel()
+        rng = np.random.default_rng(0)
+        for t, (ax, name) in enumerate(zip(axes, names)):
+            idx = np.flatnonzero((a["terrain"] == t) & finite)
+            if idx.size > _MAX_POINTS:
+                idx = np.sort(rng.choice(idx, _MAX_POINTS, replace=False))
+            for k in range(len(group_names)):
+                sel = idx[(group[idx] == k) & ~bottomed[idx]]
+                if sel.size:
+                    ax.scatter(depth[sel], g[sel], s=6, color=_colour(k), alpha=0.5, lw=0,
+                               rasterized=True)
+                sel = idx[(group[idx] == k) & bottomed[idx]]
+                if sel.size:
+                    ax.scatter(depth[sel], g[sel], s=12, marker="x", color=_colour(k), lw=0.8,
+                               alpha=0.7, rasterized=True)
+            bottom = ylim[0] if log else 0.0
+            ax.add_patch(Rectangle((crit["depth_min_m"], bottom),
+                                   crit["depth_max_m"] - crit["depth_min_m"],
+                                   crit["payload_max_g"] - bottom, fill=True, facecolor=_WINDOW,
+                                   alpha=0.12, edgecolor=_WINDOW, lw=1.8, zorder=3))
+            ax.add_patch(Rectangle((crit["depth_min_m"], bottom),
+                                   crit["depth_max_m"] - crit["depth_min_m"],
+                                   crit["payload_max_g"] - bottom, fill=False,
+                                   edgecolor=_WINDOW, lw=1.8, zorder=4))
+            n = int(np.count_nonzero(a["terrain"] == t))
+            shown = f" (showing {idx.size})" if idx.size < np.count_nonzero(
+                (a["terrain"] == t) & finite) else ""
+            ax.set_title(f"{name}: {n} samples{shown}", fontsize=10, loc="left")
+            ax.grid(True, which="major", color="0.9", lw=0.6)
+        for ax in axes[len(names):]:
+            ax.set_visible(False)
+        for ax in axes:
+            if log:
+                ax.set_yscale("log")
+            ax.set_ylim(*ylim)
+            ax.set_xlim(0.0, d_hi * 1.03)
+        for r in range(rows):
+            axes[r * cols].set_ylabel("payload peak deceleration [g]")
+        for ax in axes[(rows - 1) * cols:]:
+            ax.set_xlabel("final depth [m]")
+            ax.xaxis.set_tick_params(labelbottom=True)
+        if rows > 1 and len(names) % cols:  # bottom cell of the short column has no x labels
+            axes[(rows - 2) * cols + len(names) % cols].set_xlabel("final depth [m]")
+            axes[(rows - 2) * cols + len(names) % cols].xaxis.set_tick_params(labelbottom=True)
+        handles = [Line2D([], [], ls="", marker="o", color=_colour(k), label=lab)
+                   for k, lab in enumerate(group_names)]
+        handles += [Line2D([], [], ls="", marker="x", color="0.3", label="x: limiter bottomed"),
+                    Rectangle((0, 0), 1, 1, facecolor=_WINDOW, alpha=0.3, edgecolor=_WINDOW,
+                              label=f"success window ({crit['depth_min_m']:g}-"
+                                    f"{crit['depth_max_m']:g} m, <= {crit['payload_max_g']:g} g)")]
+        fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 5),
+                   fontsize=8.5)
+        fig.suptitle(_title(ds, "payload peak g against depth"), fontsize=11)
+        return _save(fig, path)
+    finally:
+        if opened:
+            ds.close()
+
+
+def plot_success_vs_rock_abundance(ds_or_path, path, summary: dict | None = None) -> Path:
+    """P(success) with its 95 % interval against the terrains' rock abundance, per design."""
+    from penrisk.campaign.query import designs_of, query
+
+    ds, opened = _open(ds_or_path)
+    try:
+        summary = summary or query(ds)
+        designs = designs_of(ds)
+        several = len(designs) > 1
+        fig = _figure(8.0, 5.2 if not several else 5.2 + 0.18 * len(designs))
+        ax = fig.subplots()
+        ks = sorted({c["rock_abundance"] for c in summary["cells"]})
+        span = (max(ks) - min(ks)) if len(ks) > 1 else 0.1
+        offsets = (np.linspace(-0.012, 0.012, len(designs)) * span / 0.3) if several else [0.0]
+        for d, off in zip(range(len(designs)), offsets):
+            cells = sorted((c for c in summary["cells"] if c["design"] == d and c["n"]),
+                           key=lambda c: c["rock_abundance"])
+            if not cells:
+                continue
+            x = np.array([c["rock_abundance"] for c in cells]) + off
+            p = np.array([c["success"]["p"] for c in cells])
+            err = np.array([[c["success"]["p"] - c["success"]["low"] for c in cells],
+                            [c["success"]["high"] - c["success"]["p"] for c in cells]])
+            label = _design_labels(designs)[d] if several else "P(success), 95 % interval"
+            ax.errorbar(x, p, yerr=err, fmt="o-", color=_colour(d), ms=5, capsize=4, lw=1.3,
+                        label=label)
+        ax.set_xlabel("rock abundance k of the terrain (fraction of area covered by rocks)")
+        ax.set_ylabel("probability of success")
+        highs = [c["success"]["high"] for c in summary["cells"] if c["n"]]
+        ax.set_ylim(0.0, min(1.0, 1.3 * max(highs, default=1.0) + 0.05))
+        ax.set_xlim(min(ks) - 0.08 * span - 0.005, max(ks) + 0.25 * span + 0.005)
+        ax.grid(True, color="0.9", lw=0.6)
+        # the terrains, named on a top axis at their rock abundance
+        at: dict[float, list[str]] = {}
+        for c in summary["cells"]:
+            if c["design"] == summary["cells"][0]["design"]:
+                at.setdefault(c["rock_abundance"], []).append(c["terrain"])
+        top = ax.secondary_xaxis("top")
+        top.set_xticks(list(at), [" / ".join(v) for v in at.values()], fontsize=8.5,
+                       rotation=25, ha="left", rotation_mode="anchor")
+        top.tick_params(axis="x", colors="0.25")
+        ax.legend(fontsize=8.5, loc="upper right", title=f"intervals: {summary['confidence_interval']}",
+                  title_fontsize=7.5)
+        fig.suptitle(_title(ds, "success against rock abundance"), fontsize=11)
+        return _save(fig, path)
+    finally:
+        if opened:
+            ds.close()
+
+
+def plot_failure_modes(ds_or_path, path, summary: dict | None = None) -> Path:
+    """Stacked horizontal bars, one per terrain (x design): success and each first failure
+    cause, summing to 1; shares of 4 % or more are written on the bars."""
+    from matplotlib.patches import Patch
+
+    from penrisk.campaign.query import designs_of, query
+
+    ds, opened = _open(ds_or_path)
+    try:
+        summary = summary or query(ds)
+        designs = designs_of(ds)
+        several = len(designs) > 1
+        cells = summary["cells"]
+        modes = ["success"] + list(cells[0]["failure_modes"]) if cells else ["success"]
+        # y positions: terrains in order top to bottom, a gap between terrains' groups
+        ys, labels, y = [], [], 0.0
+        last = None
+        for c in cells:
+            if several and last is not None and c["terrain"] != last:
+                y += 0.6
+            ys.append(y)
+            labels.append(f"{c['terrain']}  d{c['design']}" if several else c["terrain"])
+            last = c["terrain"]
+            y += 1.0
+        fig = _figure(10.0, 1.9 + 0.5 * len(cells) + (0.18 * len(designs) if several else 0))
+        ax = fig.subplots()
+        left = np.zeros(len(cells))
+        for m in modes:
+            share = np.array([(c["success"]["p"] if m == "success" else c["failure_modes"][m]["p"])
+                              if c["n"] else 0.0 for c in cells])
+            ax.barh(ys, share, left=left, height=0.8, color=_MODE_COLOURS.get(m, "0.5"),
+                    edgecolor="white", lw=0.6, label=m.replace("_", " "))
+            for yi, l, s in zip(ys, left, share):
+                if s >= 0.04:
+                    ax.text(l + s / 2, yi, f"{s:.2f}", ha="center", va="center", fontsize=8,
+                            color="white" if m not in ("numerical",) else "white")
+            left += share
+        ax.set_yticks(ys, labels, fontsize=9)
+        ax.set_ylim(ys[-1] + 0.7, ys[0] - 0.7) if ys else ax.invert_yaxis()
+        ax.set_xlim(0.0, 1.0)
+        ax.set_xlabel("share of samples (first cause of failure; sums to 1 with success)")
+        handles = [Patch(color=_MODE_COLOURS.get(m, "0.5"), label=m.replace("_", " "))
+                   for m in modes]
+        fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8.5)
+        if several:
+            key = [Patch(visible=False, label=lab) for lab in _design_labels(designs)]
+            fig.legend(handles=key, loc="outside right center", fontsize=8, handlelength=0,
+                       handletextpad=0, title="designs", title_fontsize=8.5)
+        fig.suptitle(_title(ds, "outcomes and failure modes"), fontsize=11)
+        return _save(fig, path)
+    finally:
+        if opened:
+            ds.close()
+
+
+# ------------------------------------------------------------------------------ report
+
+def write_report(ds_or_path, out_dir, result_name: str | None = None) -> dict[str, Path]:
+    """Draw every figure of :data:`FIGURES` into ``out_dir`` (created if missing; its parent
+    must exist), with ``summary.json`` (the query of every terrain and design) and
+    ``index.md`` listing the figures.  Returns ``{file name: path}``."""
+    from penrisk.campaign.query import query, summarize_text
+    from penrisk.errors import InputError
+    from penrisk.io.files import write_json
+
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"cannot write the report into {out_dir}: it is a file, not a directory")
+    if not out_dir.resolve().parent.is_dir():
+        raise InputError(f"cannot create report directory {out_dir}: its parent "
+                         f"{out_dir.resolve().parent} does not exist")
+    if result_name is None and isinstance(ds_or_path, (str, Path)):
+        result_name = str(ds_or_path)
+    ds, opened = _open(ds_or_path)
+    try:
+        out_dir.mkdir(exist_ok=True)
+        summary = query(ds)
+        if result_name:
+            summary["result"] = result_name
+        written = {
+            "depth_distributions.png": plot_depth_distributions(
+                ds, out_dir / "depth_distributions.png", summary),
+            "peak_g_vs_depth.png": plot_peak_g_vs_depth(ds, out_dir / "peak_g_vs_depth.png"),
+            "success_vs_rock_abundance.png": plot_success_vs_rock_abundance(
+                ds, out_dir / "success_vs_rock_abundance.png", summary),
+            "failure_modes.png": plot_failure_modes(ds, out_dir / "failure_modes.png", summary),
+        }
+        write_json(summary, out_dir / "summary.json")
+        written["summary.json"] = out_dir / "summary.json"
+        table = summarize_text(ds)
+    finally:
+        if opened:
+            ds.close()
+    lines = [f"# Campaign report: {summary['campaign']}", ""]
+    if summary.get("description"):
+        lines += [summary["description"], ""]
+    lines += [(f"Result `{result_name}`: " if result_name else "") +
+              f"{summary['samples']} samples, {summary['sampler']} sampling; intervals: "
+              f"{summary['confidence_interval']}.", "", "```", table, "```", "", "## Figures", ""]
+    for name, sentence in FIGURES.items():
+        lines += [f"- [{name}]({name}): {sentence}", ""]
+    lines += ["## Data", "",
+              "- [summary.json](summary.json): the `penrisk query` answer for every terrain and "
+              "design (success probability with its interval, depth bandwidth, payload g, "
+              "failure modes and conditions).", ""]
+    index = out_dir / "index.md"
+    with atomic_path(index) as tmp:
+        tmp.write_text("\n".join(lines))
+    written["index.md"] = index
+    return written
+
+
+__all__ = ["FIGURES", "plot_depth_distributions", "plot_failure_modes", "plot_peak_g_vs_depth",
+           "plot_success_vs_rock_abundance", "write_report"]
