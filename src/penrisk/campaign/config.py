@@ -347,6 +347,9 @@ def _parse(path: Path, text: str, data: dict) -> CampaignConfig:
             _dist(v, k.split(".")[1], f"design.{k}")
         if k in inputs:
             raise CampaignConfigError(f"design.{k} is also set in [{k.split('.')[0]}]: give it in one place")
+        if k == "probe.gravity_mps2" and "impact.gravity_mps2" in inputs:
+            raise CampaignConfigError("design.probe.gravity_mps2 and impact.gravity_mps2 both set "
+                                      "gravity: give it in one place")
         if k.startswith("limiter.") and probe.limiter is None:
             raise CampaignConfigError(f"design.{k} sweeps a limiter field, but probe.limiter = \"none\"")
         design[k] = [float(v) for v in values]

@@ -79,12 +79,15 @@ class Plan:
 
 
 def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
-                  plan: Plan | None = None) -> dict[str, np.ndarray]:
-    """Sample rows ``i0..i1-1``, run them, and judge each landing; arrays by variable name."""
+                  plan: Plan | None = None, u: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Sample rows ``i0..i1-1``, run them, and judge each landing; arrays by variable name.
+
+    ``u`` replaces the sampler's unit-cube rows (the sensitivity analysis brings its own).
+    """
     plan = plan or Plan(cfg)
     n = i1 - i0
     idx = np.arange(i0, i1, dtype=np.int64)
-    u = plan.sampler.u(i0, i1)
+    u = plan.sampler.u(i0, i1) if u is None else u
     cell = idx % cfg.n_cells
     n_terr = len(plan.terrain_names)
     terrain = cell % n_terr
@@ -137,8 +140,7 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
     cum = np.cumsum(weights, axis=1)
     cum[:, -1] = 1.0 + 1e-12  # round-off must not leave a row without a class
     u_class = u[:, plan.dim("soil_class")]
-    soil_class = np.array([np.searchsorted(cum[t], x, side="right") for t, x in zip(terrain, u_class)],
-                          dtype=np.int16) if n else np.zeros(0, dtype=np.int16)
+    soil_class = np.sum(u_class[:, None] >= cum[terrain], axis=1).astype(np.int16)
     out["soil_class"] = soil_class
     soil_cols = {k: np.empty(n) for k in ("rho_kgm3", "E_Pa", "nu", "mu", "K0", "Cd", "Cms", "phi_deg")}
     for c, (sname, sc) in enumerate(cfg.soils.items()):

@@ -12,9 +12,11 @@ uninterrupted run's exactly, whatever the chunking, thread count or cluster.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
+import pickle
 import shutil
 import sys
 from pathlib import Path
@@ -26,7 +28,7 @@ from penrisk.campaign.engine import FAILURE_MODES, Plan, compute_chunk, variable
 from penrisk.errors import InputError
 
 _BOOL = ("rock_hit", "bottomed", "timed_out", "diverged", "success")
-_PLANS: dict[tuple, Plan] = {}
+_PLANS: dict[str, Plan] = {}
 
 
 class ResumeError(InputError):
@@ -45,7 +47,9 @@ def _manifest(cfg: CampaignConfig) -> dict:
 
 
 def _plan(cfg: CampaignConfig) -> Plan:
-    key = (cfg.hash, cfg.seed, cfg.samples)
+    # Keyed on the whole config object, not the file hash: a config changed in code
+    # (samples, sampler, ...) keeps its text but is another plan.
+    key = hashlib.sha256(pickle.dumps(cfg)).hexdigest()
     if key not in _PLANS:
         _PLANS.clear()  # one campaign at a time per process: keep memory flat
         _PLANS[key] = Plan(cfg)

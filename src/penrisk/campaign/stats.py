@@ -6,7 +6,9 @@
 - Quasi-random (scrambled Sobol) sampling: the points are not independent, so the
   binomial formulas do not apply; the estimate's spread is taken from ``R`` independent
   randomised replicates, with a Student t interval on their mean (Owen 1997, "Scrambled
-  net variance for integrals of smooth functions", Ann. Stat. 25:1541).
+  net variance for integrals of smooth functions", Ann. Stat. 25:1541), never narrower
+  than the Wilson interval of the pooled counts (replicate means of a 0/1 output are
+  discrete and can agree by chance, which would collapse the t interval).
 """
 
 from __future__ import annotations
@@ -27,7 +29,9 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    lo = 0.0 if k == 0 else max(0.0, centre - half)
+    hi = 1.0 if k == n else min(1.0, centre + half)
+    return lo, hi
 
 
 def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
@@ -52,6 +56,10 @@ def success_interval(success: np.ndarray, replicate: np.ndarray, sampler: str,
             means = np.array([success[replicate == r].mean() for r in reps])
             p = float(means.mean())
             half = stats.t.ppf(0.975, len(reps) - 1) * means.std(ddof=1) / math.sqrt(len(reps))
+            # Replicate means of a 0/1 output are discrete; when they (nearly) agree the t
+            # interval collapses.  Never report less spread than the pooled binomial one.
+            lo_w, hi_w = wilson(int(success.sum()), n)
+            half = max(half, 0.5 * (hi_w - lo_w))
             return p, max(0.0, p - half), min(1.0, p + half)
     k = int(success.sum())
     lo, hi = clopper_pearson(k, n) if method == "clopper-pearson" else wilson(k, n)

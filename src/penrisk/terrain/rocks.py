@@ -99,7 +99,8 @@ class RockField:
         ``P(X >= x) = 1 - exp(-lambda(x))``: a sample hits when ``u < p_hit`` and then
         ``lambda(X) = -log(1 - u)``, inverted on the tabulated (monotone) ``lambda``.
         """
-        u = np.asarray(u, dtype=float)
+        # u = 0 exactly would ask for an infinitely large rock: keep it inside (0, 1).
+        u = np.clip(np.asarray(u, dtype=float), 1e-300, 1.0)
         out = np.zeros_like(u)
         if self.p_hit <= 0:
             return out
