@@ -225,3 +225,20 @@ def test_design_grid_over_several_keys_covers_every_combination(tmp_path):
     pairs = set(zip(data["design"], data["limiter.f_lim_N"], data["limiter.stroke_m"]))
     assert pairs == {(k, d["limiter.f_lim_N"], d["limiter.stroke_m"]) for k, d in enumerate(cfg.designs)}
     assert np.all(np.bincount(data["design"]) == 16)
+
+
+def test_dask_workers_run_one_numba_thread_and_leave_this_process_alone(tmp_path):
+    pytest.importorskip("distributed")
+    import numba
+
+    from penrisk.campaign.runner import _connect
+    before = os.environ.get("NUMBA_NUM_THREADS")
+    client, cluster = _connect("local:1")
+    try:
+        assert client.run(lambda: __import__("numba").config.NUMBA_NUM_THREADS) == {
+            w: 1 for w in client.scheduler_info()["workers"]}
+    finally:
+        client.close()
+        cluster.close()
+    assert os.environ.get("NUMBA_NUM_THREADS") == before
+    assert numba.config.NUMBA_NUM_THREADS >= 1

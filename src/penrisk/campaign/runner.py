@@ -229,10 +229,11 @@ def _connect(address: str):
             raise ResumeError(f"--dask {address!r}: use local:N with N worker processes, "
                               "or tcp://HOST:PORT") from None
         # One numba thread per worker process: parallelism comes from the processes, and a
-        # parallel kernel inside a dask worker would fight its threads.
-        os.environ["NUMBA_NUM_THREADS"] = "1"
+        # parallel kernel inside a dask worker would fight its threads.  Set through the
+        # nanny's env, never in this process: numba refuses a changed NUMBA_NUM_THREADS
+        # once its threads have started.
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"})
         return Client(cluster), cluster
     if not address.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
         raise ResumeError(f"--dask {address!r}: use local:N or a scheduler address like tcp://HOST:8786")
