@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from penrisk.core.jit import jit
 
 FRICTION_BAND_MPS = 1e-3
 """Half-width of the velocity band over which the Coulomb friction sign is made continuous
 [m/s] (MODEL.md).  It acts as a stiff damper, so the step check includes it."""
 
 
-@njit(cache=True)
+@jit
 def bearing_stiffnesses(Cms, rho, g, area, E, nu, radius):
     """Plastic, elastic and series stiffness of the soil bearing [N/m].
 
@@ -31,7 +31,7 @@ def bearing_stiffnesses(Cms, rho, g, area, E, nu, radius):
     return f_ms, k_s, k_ser
 
 
-@njit(cache=True)
+@jit
 def bearing_force(z, z_max, k_ser_z, k_ser_zmax, k_s):
     """Elastic-plastic, unidirectional bearing ``F_ms`` [N] (paper Table 2, algebraic form).
 
@@ -54,7 +54,7 @@ def bearing_force(z, z_max, k_ser_z, k_ser_zmax, k_s):
     return f if f > 0.0 else 0.0
 
 
-@njit(cache=True)
+@jit
 def drag_force(v, drag_b):
     """Dispersion drag ``F_dd = Cd rho A v^2`` [N] while moving into the soil, else 0.
 
@@ -64,7 +64,7 @@ def drag_force(v, drag_b):
     return drag_b * v * v if v > 0.0 else 0.0
 
 
-@njit(cache=True)
+@jit
 def friction_force(z, v, fric_c, body_length):
     """Shaft friction ``F_fr = mu K0 rho g (pi D) I(z) s(v)`` [N] (MODEL.md choice).
 
@@ -85,7 +85,7 @@ def friction_force(z, v, fric_c, body_length):
     return fric_c * embedded * s
 
 
-@njit(cache=True)
+@jit
 def limiter_force(c, c_max, k_ll, f_lim, stroke, k_stop, guard):
     """Load limiter force on the payload ``F_LL`` [N] and its plastic crush ``delta`` [m].
 
@@ -124,7 +124,7 @@ def limiter_force(c, c_max, k_ll, f_lim, stroke, k_stop, guard):
     return f, delta, bottomed
 
 
-@njit(cache=True)
+@jit
 def hermite_peak(z0, v0, z1, v1, h):
     """Largest value of the cubic Hermite interpolant through ``(z0, v0)``, ``(z1, v1)``.
 

@@ -14,7 +14,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from penrisk.core.jit import jit
 
 from penrisk.core.forces import (
     FRICTION_BAND_MPS,
@@ -49,12 +51,12 @@ _PULSE_BINS = 64
 _RUNAWAY_FACTOR = 100.0
 
 
-@njit(cache=True)
+@jit
 def _series(f, k_s):
     return f * k_s / (f + k_s) if f > 0.0 else 0.0
 
 
-@njit(cache=True)
+@jit
 def rock_collision(v0, rigid, m_prim, m_pl, radius, rock_d, rock_m, bluntness):
     """The nose meeting a rock at impact: ``(v_primary, m_primary, bearing_radius, face)``.
 
@@ -80,7 +82,7 @@ def rock_collision(v0, rigid, m_prim, m_pl, radius, rock_d, rock_m, bluntness):
     return v_after, m_prim, radius, 1.0
 
 
-@njit(cache=True)
+@jit
 def _soil(z, v, z_max, row, theta, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length):
     """Soil force components ``(F_ms, F_dd, F_fr, F_eff)`` [N] on the primary."""
     # Contact from the impact instant: at z = 0 while moving down, so drag starts at once.
@@ -101,7 +103,7 @@ def _soil(z, v, z_max, row, theta, drag_b, f_ms0, k_s, k_ser0, fric_c, body_leng
     return f_ms, f_dd, f_fr, f_eff
 
 
-@njit(cache=True)
+@jit
 def _derivs(z, v, y, u, z_max_hist, c_max_hist, row, theta, rigid, m_prim, m_pl, m_tot, g,
             drag_b, f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop,
             guard):
@@ -125,7 +127,7 @@ def _derivs(z, v, y, u, z_max_hist, c_max_hist, row, theta, rigid, m_prim, m_pl,
     return a_prim, a_pl, f_ms, f_dd, f_fr, f_eff, f_ll, delta, bottomed
 
 
-@njit(cache=True)
+@jit
 def _pulse_merge(hist):
     # Double the histogram's range: pairs of bins merge into the lower half.
     half = hist.shape[0] // 2
@@ -135,7 +137,7 @@ def _pulse_merge(hist):
         hist[k] = 0.0
 
 
-@njit(cache=True)
+@jit
 def _pulse_width(hist, top, peak):
     """Time spent at or above ``peak / 2`` from the level histogram [s]."""
     if peak <= 0.0:
@@ -154,7 +156,7 @@ def _pulse_width(hist, top, peak):
     return total
 
 
-@njit(cache=True)
+@jit
 def run_one(row, t_max, out, trace, trace_stride):
     """Integrate one impact; write its ``OUTPUTS`` row into ``out``.
 
@@ -366,7 +368,7 @@ def run_one(row, t_max, out, trace, trace_stride):
     return n_rec
 
 
-@njit(cache=True)
+@jit
 def _record(trace, k, t, z, v, y, u, fms, fdd, ffr, feff, fll, s_pl, s_nose):
     trace[k, 0] = t
     trace[k, 1] = z
@@ -382,7 +384,7 @@ def _record(trace, k, t, z, v, y, u, fms, fdd, ffr, feff, fll, s_pl, s_nose):
     trace[k, 11] = s_nose
 
 
-@njit(cache=True, parallel=True)
+@jit(parallel=True)
 def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
     """Integrate every row of ``rows`` (``(n, N_INPUTS + n_theta)``) in parallel.
 
@@ -399,7 +401,7 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
             run_one(rows[i], t_max, out[i], empty, trace_stride)
 
 
-@njit(cache=True)
+@jit
 def run_serial(rows, t_max, out):
     """The same integration on one thread, without traces (for benchmarks and dask workers)."""
     empty = np.zeros((0, N_TRACE))

@@ -17,12 +17,12 @@ C_a : added-mass coefficient [-]; bounds [0, 20].
 
 import math
 
-from numba import njit
+from penrisk.core.jit import jit
 
 from penrisk.core.layout import DIAM, RHO
 
 
-@njit(cache=True)
+@jit
 def mass(row, theta):
     """``m_a`` [kg]."""
     r = 0.5 * row[DIAM]

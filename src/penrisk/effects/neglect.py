@@ -17,7 +17,7 @@ Hook signatures (``row`` is the impact's input row, see :mod:`penrisk.core.layou
 - ``added_mass(row, theta)``: soil mass that joins the primary at impact [kg].
 """
 
-from numba import njit
+from penrisk.core.jit import jit
 
 BEARING_VARIES = False
 DRAG_VARIES = False
@@ -25,21 +25,21 @@ HAS_EXTRA_FORCE = False
 HAS_ADDED_MASS = False
 
 
-@njit(cache=True)
+@jit
 def bearing_factor(z, v, row, theta):
     return 1.0
 
 
-@njit(cache=True)
+@jit
 def drag_factor(z, v, row, theta):
     return 1.0
 
 
-@njit(cache=True)
+@jit
 def extra_force(z, v, z_max, row, theta):
     return 0.0
 
 
-@njit(cache=True)
+@jit
 def added_mass(row, theta):
     return 0.0

@@ -14,12 +14,12 @@ Reference: tangent-ogive geometry, e.g. Crowell, "The descriptive geometry of no
 
 import math
 
-from numba import njit
+from penrisk.core.jit import jit
 
 from penrisk.core.layout import DIAM, L_NOSE, R_OGIVE
 
 
-@njit(cache=True)
+@jit
 def area_factor(z, v, row, theta):
     """``A(z) / (pi r^2)`` [-] for a tangent-ogive nose; 1 once the nose is embedded."""
     r = 0.5 * row[DIAM]

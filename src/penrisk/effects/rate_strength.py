@@ -15,10 +15,10 @@ Parameters
 v_ref : reference speed [m/s] at which the strength doubles; bounds [0.1, 1000].
 """
 
-from numba import njit
+from penrisk.core.jit import jit
 
 
-@njit(cache=True)
+@jit
 def cms_factor(z, v, row, theta):
     """``Cms(v) / Cms`` [-]."""
     return 1.0 + (v if v > 0.0 else 0.0) / theta[0]

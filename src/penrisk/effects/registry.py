@@ -202,7 +202,7 @@ class Model:
 
     def _hook_block(self) -> str:
         """Source of the hook block composing this variant's effects."""
-        lines = [f"{_BLOCK_START} (generated for: {self.name})", "from numba import njit as _njit"]
+        lines = [f"{_BLOCK_START} (generated for: {self.name})", "from penrisk.core.jit import jit as _jit"]
         offset = 0
         calls = {h: [] for h in HOOKS}
         for i, e in enumerate(self.effects):
@@ -231,13 +231,13 @@ class Model:
         lines.append(f"DRAG_VARIES = {bool(calls['drag_factor'])}")
         lines.append(f"HAS_EXTRA_FORCE = {bool(calls['extra_force'])}")
         lines.append(f"HAS_ADDED_MASS = {bool(calls['added_mass'])}")
-        lines += ["", "", "@_njit(cache=True)", "def extra_force(z, v, z_max, row, theta):",
+        lines += ["", "", "@_jit", "def extra_force(z, v, z_max, row, theta):",
                   f"    return {' + '.join(calls['extra_force']) or '0.0'}",
-                  "", "", "@_njit(cache=True)", "def bearing_factor(z, v, row, theta):",
+                  "", "", "@_jit", "def bearing_factor(z, v, row, theta):",
                   f"    return {' * '.join(calls['bearing_factor']) or '1.0'}",
-                  "", "", "@_njit(cache=True)", "def drag_factor(z, v, row, theta):",
+                  "", "", "@_jit", "def drag_factor(z, v, row, theta):",
                   f"    return {' * '.join(calls['drag_factor']) or '1.0'}",
-                  "", "", "@_njit(cache=True)", "def added_mass(row, theta):",
+                  "", "", "@_jit", "def added_mass(row, theta):",
                   f"    return {' + '.join(calls['added_mass']) or '0.0'}", ""]
         return "\n".join(lines) + "\n"
 

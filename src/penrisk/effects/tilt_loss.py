@@ -20,12 +20,12 @@ C_t : lateral loss coefficient [-]; bounds [0, 20].
 
 import math
 
-from numba import njit
+from penrisk.core.jit import jit
 
 from penrisk.core.layout import DIAM, L_BODY, RHO
 
 
-@njit(cache=True)
+@jit
 def force(z, v, z_max, row, theta):
     """``F_tilt`` [N], resisting downward motion."""
     if v <= 0.0 or z <= 0.0:

@@ -17,7 +17,7 @@ import math
 import sys
 from pathlib import Path
 
-from numba import njit
+from penrisk.core.jit import jit
 
 from penrisk.effects.registry import Effect, EffectError, register
 
@@ -69,7 +69,7 @@ def load_effect_function(path: str, name: str):
     module = _import_file(Path(path))
     for v in vars(module).values():
         if isinstance(v, Effect) and v.name == name:
-            return njit(cache=False)(v.hooks["extra_force"])
+            return jit(cache=False)(v.hooks["extra_force"])
     raise EffectError(f"effect file {path} has no effect named {name!r}")
 
 
@@ -95,7 +95,7 @@ def _check_compiles(e: Effect, path: Path) -> None:
 
     theta = np.array([b[0] for b in e.params.values()], dtype=np.float64)
     try:
-        value = njit(cache=False)(e.hooks["extra_force"])(0.1, 1.0, theta)
+        value = jit(cache=False)(e.hooks["extra_force"])(0.1, 1.0, theta)
     except Exception as exc:
         raise EffectError(
             f"effect {e.name!r} in {path} does not compile with numba: it must be a plain "
