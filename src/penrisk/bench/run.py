@@ -1,0 +1,862 @@
+"""Every measurement of ``penrisk bench`` (issue 5), in one run, on one machine and one model.
+
+:func:`run_bench` returns a plain dict (what ``--json`` writes): the figures, the accuracy each
+method reached, the machine, and a list of targets each marked met or short.  Nothing here
+asserts a timing; the tests only check that every key is there.
+
+The workload (issue 5): the shipped lab preset (test penetrator in WF 34 sand) at
+``v0`` spread over 3-10 m/s and the Micro Mars Lander preset on the DEM Mars soil at
+40-60 m/s, half and half, interleaved (a Monte Carlo batch comes in random order; a batch
+sorted by cost would hand one thread all the slow impacts, see ``parallel_sorted_*``), all
+at ``dt = 1e-5 s``.  The kernel is ``penrisk.BASELINE.kernel``, the module every model
+variant goes through.
+
+How each figure is measured
+---------------------------
+- Times: :func:`time.perf_counter`, each measurement repeated and the best taken (at least
+  3), after a warm-up call (the kernel loads from numba's disk cache or compiles then).
+- Kernel, one thread: ``numba.set_num_threads(1)`` then ``run_batch``; all threads:
+  ``numba.config.NUMBA_NUM_THREADS``.  Per step = total time / total ``n_steps`` output.
+- Plain C: ``c_loop.c``, the same model and step loop, one impact after another
+  (:mod:`penrisk.bench.c_reference`), ``cc -O3 -march=native``.  Skipped, and said so, where
+  there is no compiler.
+- NumPy: :func:`penrisk.bench.numpy_rk23.run_numpy` on a batch large enough that NumPy's
+  per-call overhead is spread thin: 4000 impacts (at 4000 and 16000 its cost per
+  impact-step is the same within 2 %; at 1000 it is 1.7 times higher), in quick mode too.
+- solve_ivp: ``method="RK23"`` on the reference implementation's right-hand side
+  (:mod:`penrisk.reference.scipy_model`: the same MODEL.md baseline), one impact at a time,
+  with only the stop and turning-point events (its peak sampling is left out: not part of
+  the solve).  ``rtol`` is searched from loose to tight (``atol = rtol * 1e-3``) per preset,
+  and the first whose depth error is no larger than the kernel's at 1e-5 s is kept.
+- Accuracy: the depth error of every method against the kernel at ``dt = 1e-6 s`` (the
+  fine-step reference) on an accuracy subset of each preset's ``v0`` range.
+- Memory: ``tracemalloc`` (NumPy's allocations are traced) and ``ru_maxrss``, each in a fresh
+  subprocess for the large batch so that nothing else in this run inflates the peak.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import textwrap
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+DT_S = 1e-5
+DT_FINE_S = 1e-6
+T_MAX_S = 2.0
+LAB_V0 = (3.0, 10.0)
+MML_V0 = (40.0, 60.0)
+RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
+ATOL_PER_RTOL = 1e-3
+DEPTH_TOL_M = 1e-6  # the accuracy target given to choose_dt
+CHOOSE_DT_TOLS = (1e-5, 1e-6, 1e-7)
+
+TARGETS = {
+    "c_ratio": 1.3,          # kernel ns/step on one thread <= 1.3 x plain C
+    "scipy_speedup": 100.0,  # per impact, at equal depth accuracy
+    "numpy_speedup": 10.0,   # per impact
+    "parallel_efficiency": 0.85,
+    "cli_start_s": 2.0,
+}
+
+SIZES = {
+    # n_kernel: kernel and C workload; n_numpy: NumPy batch; n_acc: accuracy subset per
+    # preset (also the solve_ivp impacts); n_memory: the large-batch memory run.
+    False: dict(n_kernel=4000, n_numpy=4000, n_acc=6, reps=5, n_memory=1_000_000),
+    True: dict(n_kernel=400, n_numpy=4000, n_acc=3, reps=3, n_memory=100_000),
+}
+
+
+# ---------------------------------------------------------------- helpers
+
+def _best(fn, reps):
+    """Best wall time of ``reps`` calls of ``fn`` [s], and the last result."""
+    best = math.inf
+    res = None
+    for _ in range(max(3, reps)):
+        t0 = time.perf_counter()
+        res = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, res
+
+
+def _wait_quiet(max_wait_s: float, threshold: float = 0.1) -> tuple[float, bool]:
+    """Wait until other processes use less than ``threshold`` of the CPUs (at most
+    ``max_wait_s``); returns ``(seconds waited, quiet)``."""
+    t0 = time.perf_counter()
+    while True:
+        busy = cpu_busy(0.5)
+        if busy is None or busy < threshold:
+            return time.perf_counter() - t0, True
+        if time.perf_counter() - t0 > max_wait_s:
+            return time.perf_counter() - t0, False
+
+
+def _best_rounds(fns: dict, rounds: int) -> dict:
+    """``{name: (best time [s], last result)}`` of ``fns = {name: (threads, callable)}``,
+    each called once per round, round after round (at least 3)."""
+    import numba
+    best = {k: (math.inf, None) for k in fns}
+    for _ in range(max(3, rounds)):
+        for k, (n, fn) in fns.items():
+            numba.set_num_threads(n)
+            t0 = time.perf_counter()
+            out = fn()
+            t = time.perf_counter() - t0
+            if t < best[k][0]:
+                best[k] = (t, out)
+    return best
+
+
+def _src_root() -> str:
+    import penrisk
+    return str(Path(penrisk.__file__).resolve().parent.parent)
+
+
+def _env():
+    env = dict(os.environ)
+    root = _src_root()
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+def machine_info() -> dict:
+    import numba
+    import scipy
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    mem_gib = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemTotal"):
+                mem_gib = round(int(line.split()[1]) / 2**20, 1)
+    except OSError:
+        pass
+    from penrisk.bench.c_reference import find_compiler
+    cc = find_compiler()
+    cc_version = None
+    if cc:
+        try:
+            cc_version = subprocess.run([cc, "--version"], capture_output=True, text=True,
+                                        timeout=10).stdout.splitlines()[0]
+        except (OSError, subprocess.SubprocessError, IndexError):
+            cc_version = cc
+    return {
+        "cpu": cpu, "logical_cpus": os.cpu_count(), "memory_gib": mem_gib,
+        "os": f"{platform.system()} {platform.release()}",
+        "python": platform.python_version(), "numpy": np.__version__,
+        "numba": numba.__version__, "scipy": scipy.__version__,
+        "numba_threading_layer": _threading_layer(),
+        "c_compiler": cc_version,
+    }
+
+
+def cpu_busy(seconds: float = 0.5) -> float | None:
+    """Fraction of all CPUs busy over ``seconds`` [-], from ``/proc/stat`` (None elsewhere).
+
+    Taken while this process is idle, it is the load of *other* processes: timings taken
+    beside them are disturbed, and a parallel efficiency cannot be measured on a busy
+    machine."""
+    def snap():
+        f = Path("/proc/stat").read_text().splitlines()[0].split()[1:]
+        v = [int(x) for x in f]
+        idle = v[3] + (v[4] if len(v) > 4 else 0)
+        return sum(v), idle
+    try:
+        t0, i0 = snap()
+        time.sleep(seconds)
+        t1, i1 = snap()
+    except (OSError, ValueError, IndexError):
+        return None
+    return None if t1 == t0 else 1.0 - (i1 - i0) / (t1 - t0)
+
+
+def _cpu_snap():
+    """``(all CPUs' total, busy jiffies, this process's CPU seconds)``, or None."""
+    try:
+        import resource
+        f = [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
+    except (OSError, ValueError, IndexError, ImportError):
+        return None
+    total = sum(f[:8])
+    ours = 0.0
+    for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN):
+        ru = resource.getrusage(who)
+        ours += ru.ru_utime + ru.ru_stime
+    return total, total - f[3] - f[4], ours
+
+
+def others_since(snap) -> float | None:
+    """Share of all CPUs that *other* processes kept busy since ``snap`` [-].
+
+    ``/proc/stat`` counts every CPU's busy time; this process's own CPU time (and its
+    finished children's) is subtracted.  Timings taken beside other work are disturbed,
+    the parallel efficiency most of all."""
+    now = _cpu_snap()
+    if snap is None or now is None or now[0] <= snap[0]:
+        return None
+    ours = (now[2] - snap[2]) * os.sysconf("SC_CLK_TCK")
+    return max(0.0, min(1.0, (now[1] - snap[1] - ours) / (now[0] - snap[0])))
+
+
+def _threading_layer():
+    import numba
+    try:
+        return numba.threading_layer()
+    except ValueError:
+        return None
+
+
+def workload(n: int, dt: float = DT_S, interleave: bool = True):
+    """``n`` impact rows, half lab/WF 34 at 3-10 m/s, half MML/Mars DEM at 40-60 m/s."""
+    import penrisk
+    from penrisk.core.layout import DT
+    from penrisk.presets import LAB, MARS_DEM, MML, WF34
+    from penrisk.simulate import rows_from_table
+
+    n_lab = max(1, n // 2)
+    n_mml = max(1, n - n_lab)
+    lab = rows_from_table({"v0_mps": np.linspace(*LAB_V0, n_lab)}, penrisk.Impact(LAB, WF34, 5.0))
+    mml = rows_from_table({"v0_mps": np.linspace(*MML_V0, n_mml)}, penrisk.Impact(MML, MARS_DEM, 50.0))
+    lab[:, DT] = dt
+    mml[:, DT] = dt
+    if interleave:
+        rows = np.empty((n_lab + n_mml, lab.shape[1]))
+        k = min(n_lab, n_mml)
+        rows[0:2 * k:2] = lab[:k]
+        rows[1:2 * k:2] = mml[:k]
+        rows[2 * k:] = lab[k:] if n_lab > n_mml else mml[k:]
+    else:
+        rows = np.vstack([lab, mml])
+    return rows, lab, mml
+
+
+class _Kernel:
+    """``run_batch`` on ``penrisk.BASELINE.kernel`` (or a variant's) without the Python API."""
+
+    def __init__(self, module):
+        self.module = module
+
+    def run(self, rows, t_max=T_MAX_S):
+        from penrisk.core.layout import N_OUTPUTS, N_TRACE
+        out = np.empty((len(rows), N_OUTPUTS))
+        self.module.run_batch(rows, float(t_max), np.full(len(rows), -1, dtype=np.int64),
+                              np.zeros((0, 1, N_TRACE)), 1, out, np.zeros(0, dtype=np.int64))
+        return out
+
+    def run_serial(self, rows, t_max=T_MAX_S):
+        from penrisk.core.layout import N_OUTPUTS
+        out = np.empty((len(rows), N_OUTPUTS))
+        self.module.run_serial(rows, float(t_max), out)
+        return out
+
+
+def _with_dt(rows, dt):
+    from penrisk.core.layout import DT
+    r = np.array(rows, copy=True)
+    r[:, DT] = dt
+    return r
+
+
+# ---------------------------------------------------------------- solve_ivp
+
+def _impact_of_row(row):
+    """An :class:`~penrisk.Impact` equal to a workload row (lab or MML preset + v0)."""
+    import penrisk
+    from penrisk.core.layout import V0
+    from penrisk.presets import LAB, MARS_DEM, MML, WF34
+    v0 = float(row[V0])
+    if v0 >= MML_V0[0] - 1e-9 and v0 <= MML_V0[1] + 1e-9:
+        return penrisk.Impact(MML, MARS_DEM, v0)
+    return penrisk.Impact(LAB, WF34, v0)
+
+
+def scipy_depth(impact, rtol: float, atol: float) -> tuple[float, int]:
+    """Depth [m] and RHS evaluations of one impact by ``solve_ivp(method="RK23")``.
+
+    The right-hand side and events are those of :mod:`penrisk.reference.scipy_model` (the
+    same MODEL.md baseline); only the depth is extracted (largest ``z`` at a turning point
+    of the primary, or the final ``z`` if it is still moving down).
+    """
+    from scipy.integrate import solve_ivp
+
+    from penrisk.reference import scipy_model as ref
+
+    k = ref._coefficients(impact)
+    v0 = float(impact.v0_mps)
+    if k.rigid:
+        rhs, s0, zmax_i = ref._rhs_rigid(k), [0.0, v0, 0.0], 2
+
+        def stop(t, s):
+            return s[1]
+    else:
+        rhs, s0, zmax_i = ref._rhs_two_body(k), [0.0, v0, 0.0, 0.0, 0.0, 0.0], 4
+
+        def stop(t, s):
+            return max(s[1], s[1] + s[3])
+
+    stop.terminal = True
+    stop.direction = -1.0
+
+    def turning(t, s):
+        return s[1]
+
+    turning.direction = -1.0
+    sol = solve_ivp(rhs, (0.0, float(impact.solver.t_max_s)), s0, method="RK23", rtol=rtol,
+                    atol=atol, events=[turning, stop])
+    cands = [float(e[0]) for e in sol.y_events[0]]
+    end = sol.y[:, -1]
+    if end[1] > 0.0 or not cands:
+        cands.append(float(max(end[0], end[zmax_i])))
+    return max(cands), int(sol.nfev)
+
+
+def _scipy_block(acc_sets, kernel_err, reps, progress):
+    """Search the tolerance per preset, then time solve_ivp at the one kept."""
+    res = {}
+    for name, (rows, ref) in acc_sets.items():
+        impacts = [_impact_of_row(r) for r in rows]
+        tried = []
+        chosen = None
+        for rtol in RTOLS:
+            atol = rtol * ATOL_PER_RTOL
+            t0 = time.perf_counter()
+            out = [scipy_depth(i, rtol, atol) for i in impacts]
+            wall = time.perf_counter() - t0
+            err = float(np.max(np.abs(np.array([d for d, _ in out]) - ref)))
+            tried.append({"rtol": rtol, "atol": atol, "depth_error_m": err,
+                          "us_per_impact_single_run": wall / len(impacts) * 1e6,
+                          "rhs_evals_per_impact": float(np.mean([n for _, n in out]))})
+            progress(f"  solve_ivp {name}: rtol {rtol:.0e} depth error {err:.2e} m "
+                     f"(kernel {kernel_err[name]:.2e} m)")
+            if err <= kernel_err[name]:
+                chosen = tried[-1]
+                break
+        equal = chosen is not None
+        if chosen is None:
+            chosen = min(tried, key=lambda d: d["depth_error_m"])
+        rtol, atol = chosen["rtol"], chosen["atol"]
+        t, _ = _best(lambda: [scipy_depth(i, rtol, atol) for i in impacts], reps=3)
+        res[name] = {"rtol": rtol, "atol": atol, "depth_error_m": chosen["depth_error_m"],
+                     "reached_kernel_accuracy": equal, "us_per_impact": t / len(impacts) * 1e6,
+                     "n_impacts": len(impacts), "search": tried}
+    return res
+
+
+# ---------------------------------------------------------------- subprocess probes
+
+_MEMORY_SCRIPT = textwrap.dedent("""
+    import json, resource, sys, time, tracemalloc
+    import numpy as np
+    import penrisk
+    from penrisk.presets import MML, MARS_DEM
+    n, dt = int(sys.argv[1]), float(sys.argv[2])
+    base = penrisk.Impact(MML, MARS_DEM, 50.0, solver=penrisk.Solver(dt_s=dt))
+    penrisk.simulate_batch({"v0_mps": np.array([50.0])}, base=base)  # load the kernel
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    out = penrisk.simulate_batch({"v0_mps": np.linspace(40.0, 60.0, n)}, base=base)
+    wall = time.perf_counter() - t0
+    cur, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    out_bytes = sum(v.nbytes for v in out.values())
+    print(json.dumps({"n": n, "dt": dt, "traced_peak_bytes": peak, "maxrss_kib_before": rss0,
+                      "maxrss_kib_after": rss1, "output_bytes": out_bytes, "wall_s": wall,
+                      "steps": int(out["n_steps"].sum())}))
+""")
+
+
+def _memory_probe(n, dt=DT_S, timeout=3600):
+    proc = subprocess.run([sys.executable, "-c", _MEMORY_SCRIPT, str(n), repr(dt)],
+                          capture_output=True, text=True, env=_env(), timeout=timeout)
+    if proc.returncode != 0:
+        raise RuntimeError(f"memory probe failed: {proc.stderr.strip()[-800:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+_START_SCRIPT = textwrap.dedent("""
+    import time
+    import penrisk.cli
+    try:
+        penrisk.cli.build_parser()  # imports every subcommand module, as `penrisk` does
+        what = "parser"
+    except Exception:  # a subcommand module is missing: import the simulate path only
+        import penrisk.cli.simulate, penrisk.config
+        what = "simulate module"
+    import penrisk
+    penrisk.BASELINE.kernel
+    print(what, repr(time.time()))
+""")
+
+
+def _cli_start(progress):
+    """Warm start of ``penrisk simulate`` (second of two runs) and time to the first impact."""
+    env = _env()
+    cmd = [sys.executable, "-m", "penrisk", "simulate", "--probe", "lab", "--soil", "wf34",
+           "--v0", "9.6"]
+    res = {"command": "penrisk simulate --probe lab --soil wf34 --v0 9.6"}
+    walls = []
+    ok = True
+    for _ in range(2):
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+        walls.append(time.perf_counter() - t0)
+        if proc.returncode != 0:
+            ok = False
+            res["error"] = (proc.stderr or proc.stdout).strip()[-400:]
+            break
+    if not ok:
+        # The simulate command is not usable here: time the Python API instead.
+        res["command"] = ("python -c 'import penrisk; penrisk.simulate(penrisk.Impact("
+                          "penrisk.presets.LAB, penrisk.presets.WF34, 9.6))'")
+        code = ("import penrisk; penrisk.simulate(penrisk.Impact(penrisk.presets.LAB, "
+                "penrisk.presets.WF34, 9.6))")
+        walls = []
+        for _ in range(2):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                           env=env, timeout=600)
+            walls.append(time.perf_counter() - t0)
+    res["first_s"], res["warm_s"] = walls[0], walls[-1]
+    # Time from process launch to the point where the first impact would run: every CLI
+    # module imported, the parser built and the kernel loaded.
+    t0 = time.time()
+    proc = subprocess.run([sys.executable, "-c", _START_SCRIPT], capture_output=True, text=True,
+                          env=env, timeout=600)
+    if proc.returncode == 0:
+        what, stamp = proc.stdout.strip().splitlines()[-1].rsplit(" ", 1)
+        res["to_first_impact_s"] = float(stamp) - t0
+        res["to_first_impact_measured"] = (
+            "process launch to: penrisk.cli imported, " + what + " built/imported, "
+            "penrisk.BASELINE.kernel loaded (the point where the first impact runs)")
+    else:
+        res["to_first_impact_s"] = None
+        res["to_first_impact_error"] = proc.stderr.strip()[-400:]
+    progress(f"  CLI: {res['command']}: {res['warm_s']:.2f} s warm "
+             f"(first {res['first_s']:.2f} s), to first impact {res['to_first_impact_s']}")
+    return res
+
+
+# ---------------------------------------------------------------- the benchmark
+
+def run_bench(quick: bool = False, *, _n_impacts: int | None = None, progress=None) -> dict:
+    """Run every measurement of issue 5 and return them as a JSON-ready dict.
+
+    Parameters
+    ----------
+    quick : fewer impacts (still enough that call overhead does not show), the same
+        accuracy for every method; the 10^6-impact memory figure is extrapolated from 10^5
+    _n_impacts : private size knob for tests: this many impacts per workload, one accuracy
+        impact per preset, a small memory probe (figures are then not meaningful)
+    progress : callable taking a line of text, for progress reports (default: silent)
+    """
+    import numba
+
+    import penrisk
+    from penrisk.bench import c_reference
+    from penrisk.bench.numpy_rk23 import run_numpy
+    from penrisk.core.layout import O_DEPTH, O_NSTEPS
+
+    say = progress or (lambda s: None)
+    size = dict(SIZES[bool(quick)])
+    tiny = _n_impacts is not None
+    if tiny:
+        size = dict(n_kernel=int(_n_impacts), n_numpy=int(_n_impacts), n_acc=1, reps=3,
+                    n_memory=max(1000, int(_n_impacts)))
+    reps = size["reps"]
+    threads = int(numba.config.NUMBA_NUM_THREADS)
+    t_start = time.perf_counter()
+    busy_before = cpu_busy()
+    result: dict = {"quick": bool(quick), "threads": threads}
+    result["workload"] = {
+        "lab": f"preset lab (test penetrator) on wf34 (WF 34 sand), v0 {LAB_V0[0]}-{LAB_V0[1]} m/s",
+        "mml": f"preset mml (Micro Mars Lander) on mars-dem, v0 {MML_V0[0]}-{MML_V0[1]} m/s",
+        "dt_s": DT_S, "n_kernel": size["n_kernel"], "n_numpy": size["n_numpy"],
+        "n_accuracy_per_preset": size["n_acc"], "order": "lab and mml rows interleaved",
+    }
+
+    kmod = penrisk.BASELINE.kernel
+    K = _Kernel(kmod)
+    rows, lab_rows, mml_rows = workload(size["n_kernel"])
+    say(f"workload: {len(rows)} impacts, {threads} threads")
+
+    # Warm-up: load (or compile) the kernel, touch every array once.
+    numba.set_num_threads(threads)
+    K.run(rows[:4])
+    K.run_serial(rows[:4])
+
+    # Other processes on the machine disturb every timing, the parallel one most: wait a
+    # little for a quiet moment before the kernel's timings (and say if there was none).
+    waited, quiet = _wait_quiet(20.0 if (quick or tiny) else 60.0)
+    result["machine_wait_for_quiet_s"] = waited
+    if not quiet:
+        say(f"warning: the machine stayed busy with other processes for {waited:.0f} s; "
+            f"timing anyway")
+    loads = {}
+    snap = _cpu_snap()
+    # ---- 1. kernel on one thread and on all threads, and the plain C loop
+    c = c_reference.load()
+    cres = {"available": c.available, "command": c.command, "reason": c.reason or None}
+    if c.available:
+        c.run_rows(rows[:4])
+    try:
+        # Kernel on one thread, on all threads and C alternate in rounds, so that a burst
+        # of other work hits them alike and the best of each comes from quiet moments.
+        fns = {"k1": (1, lambda: K.run(rows)), "kn": (threads, lambda: K.run(rows))}
+        if c.available:
+            fns["c"] = (1, lambda: c.run_rows(rows))
+        best = _best_rounds(fns, max(reps, 8))
+        (t1, out1), (tn, outn) = best["k1"], best["kn"]
+        sorted_rows = np.vstack([lab_rows, mml_rows])
+        sb = _best_rounds({"k1": (1, lambda: K.run(sorted_rows)),
+                           "kn": (threads, lambda: K.run(sorted_rows))}, 3)
+        t1_sorted, tn_sorted = sb["k1"][0], sb["kn"][0]
+        numba.set_num_threads(1)
+        t_serial, _ = _best(lambda: K.run_serial(rows), reps)
+        t_lab1, out_lab = _best(lambda: K.run(lab_rows), reps)
+        t_mml1, out_mml = _best(lambda: K.run(mml_rows), reps)
+    finally:
+        numba.set_num_threads(threads)
+    steps = float(out1[:, O_NSTEPS].sum())
+    k1 = {
+        "ns_per_step": t1 / steps * 1e9, "us_per_impact": t1 / len(rows) * 1e6,
+        "run_serial_ns_per_step": t_serial / steps * 1e9,
+        "lab_us_per_impact": t_lab1 / len(lab_rows) * 1e6,
+        "mml_us_per_impact": t_mml1 / len(mml_rows) * 1e6,
+        "lab_steps_per_impact": float(out_lab[:, O_NSTEPS].mean()),
+        "mml_steps_per_impact": float(out_mml[:, O_NSTEPS].mean()),
+    }
+    kn = {"ns_per_step": tn / steps * 1e9, "us_per_impact": tn / len(rows) * 1e6}
+    eff = t1 / (threads * tn)
+    result["kernel"] = {"one_thread": k1, "all_threads": kn, "parallel_efficiency": eff,
+                        "parallel_efficiency_sorted_batch": t1_sorted / (threads * tn_sorted),
+                        "steps_total": steps,
+                        "same_results_on_1_and_all_threads": bool(
+                            np.array_equal(out1, outn, equal_nan=True))}
+    say(f"kernel: {k1['ns_per_step']:.1f} ns/step on 1 thread, {kn['ns_per_step']:.1f} on "
+        f"{threads}, efficiency {eff:.0%}")
+    if c.available:
+        tc, outc = best["c"]
+        cres.update({
+            "ns_per_step": tc / steps * 1e9, "us_per_impact": tc / len(rows) * 1e6,
+            "max_depth_diff_vs_kernel_m": float(np.max(np.abs(outc[:, O_DEPTH] - out1[:, O_DEPTH]))),
+            "n_steps_equal": bool(np.array_equal(outc[:, O_NSTEPS], out1[:, O_NSTEPS])),
+        })
+        cres["kernel_over_c"] = k1["ns_per_step"] / cres["ns_per_step"]
+        say(f"C -O3: {cres['ns_per_step']:.1f} ns/step, kernel/C {cres['kernel_over_c']:.2f}")
+    else:
+        say(f"C loop skipped: {c.reason}")
+    result["c"] = cres
+
+    loads["kernel"] = others_since(snap)
+    snap = _cpu_snap()
+    # ---- NumPy, vectorised over a batch
+    np_rows, _, _ = workload(size["n_numpy"])
+    run_numpy(np_rows[:2], T_MAX_S)
+    tnp, onp = _best(lambda: run_numpy(np_rows, T_MAX_S), reps if tiny else 3)
+    np_steps = float(onp["n_steps"].sum())
+    # Peak memory of the NumPy version: every impact is running at the start, so a run cut
+    # after 200 steps reaches the same peak as the full one.
+    tracemalloc.start()
+    run_numpy(np_rows, 200 * DT_S)
+    _, np_peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    result["numpy"] = {"us_per_impact": tnp / len(np_rows) * 1e6,
+                       "ns_per_impact_step": tnp / np_steps * 1e9, "n_impacts": len(np_rows),
+                       "tracemalloc_peak_bytes": int(np_peak),
+                       "tracemalloc_peak_bytes_per_impact": np_peak / len(np_rows)}
+    say(f"numpy: {result['numpy']['us_per_impact']:.0f} us/impact "
+        f"({result['numpy']['ns_per_impact_step']:.0f} ns per impact-step)")
+
+    loads["numpy"] = others_since(snap)
+    # ---- accuracy against the fine-step kernel
+    acc_sets = {}
+    errs = {"kernel": {}, "c": {}, "numpy": {}}
+    n_acc = size["n_acc"]
+    _, lab_acc, mml_acc = workload(2 * n_acc)
+    for name, sub in (("lab", lab_acc), ("mml", mml_acc)):
+        ref = K.run(_with_dt(sub, DT_FINE_S))[:, O_DEPTH]
+        acc_sets[name] = (sub, ref)
+        errs["kernel"][name] = float(np.max(np.abs(K.run(sub)[:, O_DEPTH] - ref)))
+        errs["numpy"][name] = float(np.max(np.abs(run_numpy(sub, T_MAX_S)["depth_m"] - ref)))
+        if c.available:
+            errs["c"][name] = float(np.max(np.abs(c.run_rows(sub)[:, O_DEPTH] - ref)))
+    say(f"depth error at dt=1e-5 s: lab {errs['kernel']['lab']:.2e} m, "
+        f"mml {errs['kernel']['mml']:.2e} m")
+
+    snap = _cpu_snap()
+    # ---- 2. solve_ivp at the same depth accuracy
+    sres = _scipy_block(acc_sets, errs["kernel"], reps, say)
+    scipy_us = float(np.mean([sres[n]["us_per_impact"] for n in sres]))
+    errs["scipy"] = {n: sres[n]["depth_error_m"] for n in sres}
+    result["scipy"] = {"us_per_impact": scipy_us, "per_preset": sres,
+                       "reached_kernel_accuracy": all(s["reached_kernel_accuracy"]
+                                                      for s in sres.values())}
+    result["accuracy"] = {"reference": f"kernel at dt = {DT_FINE_S:g} s", "per_preset": errs}
+    depth_error = {m: (max(v.values()) if v else None) for m, v in errs.items()}
+
+    loads["scipy"] = others_since(snap)
+    snap = _cpu_snap()
+    # ---- effects: the baseline with one effect switched on
+    model = penrisk.Model(["depth_hardening"])
+    eff_rows = np.hstack([rows, np.tile(np.asarray(model.param_initial, float), (len(rows), 1))])
+    KE = _Kernel(model.kernel)
+    KE.run(eff_rows[:4])
+    ce = c_reference.load("depth_hardening") if c.available else None
+    fns = {"ke": (1, lambda: KE.run(eff_rows)), "kb": (1, lambda: K.run(rows))}
+    if ce is not None and ce.available:
+        ce.run_rows(eff_rows[:4])
+        fns["ce"] = (1, lambda: ce.run_rows(eff_rows))
+        fns["cb"] = (1, lambda: c.run_rows(rows))
+    try:
+        best = _best_rounds(fns, reps)  # the variant, the baseline and C, alternately
+    finally:
+        numba.set_num_threads(threads)
+    (te, oute), (tb, _) = best["ke"], best["kb"]
+    e_steps = float(oute[:, O_NSTEPS].sum())
+    e_ns = te / e_steps * 1e9
+    b_ns = tb / steps * 1e9
+    eres = {
+        "model": model.name, "ns_per_step_1thread": e_ns, "baseline_ns_per_step_1thread": b_ns,
+        "extra_ns_per_step": e_ns - b_ns, "ratio": e_ns / b_ns,
+        "note": "depth_hardening adds, per stage evaluation (3 per step), two factors "
+                "1 + z/h and two series stiffnesses f k_s / (f + k_s): four divisions",
+    }
+    # The same effect's arithmetic in plain C: what "only its arithmetic" costs here.
+    if "ce" in best:
+        (tce, outce), (tcb, _) = best["ce"], best["cb"]
+        eres.update({
+            "c_ns_per_step": tce / e_steps * 1e9, "c_baseline_ns_per_step": tcb / steps * 1e9,
+            "c_max_depth_diff_vs_kernel_m": float(np.max(np.abs(outce[:, O_DEPTH] - oute[:, O_DEPTH]))),
+        })
+        eres["c_extra_ns_per_step"] = eres["c_ns_per_step"] - eres["c_baseline_ns_per_step"]
+        eres["kernel_over_c"] = e_ns / eres["c_ns_per_step"]
+    result["effects"] = eres
+    say(f"effect {model.name}: {e_ns:.1f} ns/step (baseline {b_ns:.1f})"
+        + (f", C {eres['c_ns_per_step']:.1f} (C baseline {eres['c_baseline_ns_per_step']:.1f})"
+           if "c_ns_per_step" in eres else ""))
+
+    loads["effects"] = others_since(snap)
+    snap = _cpu_snap()
+    # ---- choose_dt: a step per impact from the stiffness and an accuracy target
+    result["choose_dt"] = _choose_dt_block(K, lab_rows, mml_rows, acc_sets, reps, threads, say)
+
+    loads["choose_dt"] = others_since(snap)
+    # ---- memory for a 10^6-impact batch, and no memory proportional to impacts x steps
+    result["memory"] = _memory_block(size["n_memory"], quick or tiny, say)
+
+    # ---- warm CLI start
+    result["cli"] = _cli_start(say)
+
+    # ---- the figures issue 5 names, and the targets
+    result["machine"] = machine_info()  # after a parallel run: the threading layer is known
+    result["machine"]["other_load_before"] = busy_before
+    result["machine"]["other_load_during"] = loads
+    busy = max([b for b in (busy_before, *loads.values()) if b is not None] or [0.0])
+    result["machine"]["disturbed"] = busy > 0.1
+    if result["machine"]["disturbed"]:
+        say(f"warning: other processes kept {busy:.0%} of the CPUs busy: timings are "
+            f"disturbed, the parallel efficiency most of all; rerun on a quiet machine")
+    result.update({
+        "kernel_ns_per_step_1thread": k1["ns_per_step"],
+        "kernel_ns_per_step_all_threads": kn["ns_per_step"],
+        "kernel_us_per_impact_1thread": k1["us_per_impact"],
+        "kernel_us_per_impact_all_threads": kn["us_per_impact"],
+        "c_ns_per_step": cres.get("ns_per_step"),
+        "scipy_us_per_impact": scipy_us,
+        "numpy_us_per_impact": result["numpy"]["us_per_impact"],
+        "parallel_efficiency": eff,
+        "depth_error_m": depth_error,
+        "peak_memory": {
+            "numpy_tracemalloc_peak_bytes": int(np_peak),
+            "batch_1e6_bytes": result["memory"]["bytes_for_1e6"],
+            "process_maxrss_kib": _maxrss_kib(),
+        },
+    })
+    result["ratios"] = {
+        "kernel_over_c_per_step": cres.get("kernel_over_c"),
+        "scipy_over_kernel_per_impact": scipy_us / k1["us_per_impact"],
+        "numpy_over_kernel_per_impact": result["numpy"]["us_per_impact"] / k1["us_per_impact"],
+        "one_over_all_threads": t1 / tn,
+    }
+    result["targets"] = _targets(result)
+    result["wall_s"] = time.perf_counter() - t_start
+    return result
+
+
+def _maxrss_kib():
+    try:
+        import resource
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    except ImportError:  # not on this platform
+        return None
+
+
+def _choose_dt_block(K, lab_rows, mml_rows, acc_sets, reps, threads, say):
+    """Time the workloads at fixed 1e-5 s and at ``choose_dt`` (its own cost included)."""
+    from penrisk.core.layout import DT, O_DEPTH, O_NSTEPS
+    from penrisk.stepsize import choose_dt
+
+    res = {"depth_tol_m": DEPTH_TOL_M, "threads": threads, "tolerances_m": list(CHOOSE_DT_TOLS)}
+    for name, wrows in (("mml", mml_rows), ("lab", lab_rows)):
+        fixed = _with_dt(wrows, DT_S)
+        t_fixed, o_fixed = _best(lambda: K.run(fixed), reps)
+        sub, ref = acc_sets[name]
+        err_fixed = float(np.max(np.abs(K.run(_with_dt(sub, DT_S))[:, O_DEPTH] - ref)))
+        sweep = {}
+        for tol in CHOOSE_DT_TOLS:
+            def chosen_run(tol=tol):
+                r = np.array(wrows, copy=True)
+                r[:, DT] = choose_dt(r, tol)
+                return K.run(r), r[:, DT]
+
+            dts = choose_dt(wrows, tol)
+            if np.all(dts == DT_S):
+                # Nothing to gain: every row keeps 1e-5 s (timing it would measure noise).
+                t_chosen, o_chosen = t_fixed, o_fixed
+            else:
+                t_chosen, (o_chosen, dts) = _best(chosen_run, reps)
+            sub_c = np.array(sub, copy=True)
+            sub_c[:, DT] = choose_dt(sub_c, tol)
+            err_chosen = float(np.max(np.abs(K.run(sub_c)[:, O_DEPTH] - ref)))
+            vals, counts = np.unique(dts, return_counts=True)
+            sweep[f"{tol:g}"] = {
+                "depth_tol_m": tol, "fixed_s": t_fixed, "chosen_s": t_chosen,
+                "saving": 1.0 - t_chosen / t_fixed, "speedup": t_fixed / t_chosen,
+                "steps_fixed": float(o_fixed[:, O_NSTEPS].sum()),
+                "steps_chosen": float(o_chosen[:, O_NSTEPS].sum()),
+                "dt_chosen_s": {f"{v:.4g}": int(c) for v, c in zip(vals, counts)},
+                "depth_error_fixed_m": err_fixed, "depth_error_chosen_m": err_chosen,
+                "meets_tolerance": err_chosen <= tol,
+            }
+            d = sweep[f"{tol:g}"]
+            say(f"choose_dt {name} tol {tol:g} m: dt {d['dt_chosen_s']}, {t_fixed:.3f} -> "
+                f"{t_chosen:.3f} s ({d['saving']:+.0%}), depth error {err_fixed:.1e} -> "
+                f"{err_chosen:.1e} m")
+        res[name] = dict(sweep[f"{DEPTH_TOL_M:g}"], by_tolerance=sweep)
+    return res
+
+
+def _memory_block(n, extrapolate, say):
+    from penrisk.core.layout import N_INPUTS, N_OUTPUTS
+    small = min(10_000, n)
+    a = _memory_probe(small, DT_S)
+    b = _memory_probe(small, DT_S / 2)  # twice the steps: must not need more memory
+    big = _memory_probe(n, DT_S)
+    per_impact = big["traced_peak_bytes"] / big["n"]
+    rss_per_impact = max(0, big["maxrss_kib_after"] - big["maxrss_kib_before"]) * 1024 / big["n"]
+    per_1e6 = big["traced_peak_bytes"] * (1_000_000 / big["n"])
+    io_bytes = 8 * (N_INPUTS + N_OUTPUTS)
+    steps_per_impact = big["steps"] / big["n"]
+    res = {
+        "n_measured": big["n"], "extrapolated_to_1e6": bool(extrapolate and big["n"] < 1_000_000),
+        "traced_peak_bytes": big["traced_peak_bytes"], "bytes_per_impact": per_impact,
+        "maxrss_growth_bytes_per_impact": rss_per_impact,
+        "bytes_for_1e6": per_1e6, "wall_s": big["wall_s"],
+        "impacts_per_s_all_threads": big["n"] / big["wall_s"],
+        "input_plus_output_bytes_per_impact": io_bytes,
+        "bytes_per_impact_if_state_per_step_kept": 8 * 4 * steps_per_impact,
+        "traced_peak_at_dt_over_2_vs_dt": b["traced_peak_bytes"] / a["traced_peak_bytes"],
+    }
+    say(f"memory: {per_impact:.0f} B per impact ({res['bytes_for_1e6'] / 2**20:.0f} MiB for "
+        f"10^6{', extrapolated from %d' % big['n'] if res['extrapolated_to_1e6'] else ''}); "
+        f"halving dt changes the peak by x{res['traced_peak_at_dt_over_2_vs_dt']:.3f}")
+    return res
+
+
+def _targets(r) -> list[dict]:
+    """Each target of issue 5 with its figure, and whether it is met (None: not measured)."""
+    out = []
+    loads = r["machine"].get("other_load_during") or {}
+
+    def add(name, value, target, met, unit="", note="", sections=()):
+        busy = max([loads.get(k) or 0.0 for k in sections] or [0.0])
+        disturbed = busy > 0.1
+        if disturbed:
+            note += (f" [disturbed: other processes used {busy:.0%} of the CPUs while this "
+                     f"was measured]")
+        out.append({"name": name, "value": value, "target": target, "unit": unit,
+                    "met": (None if met is None else bool(met)), "note": note,
+                    "disturbed": disturbed})
+
+    c = r["c"]
+    ratio = c.get("kernel_over_c")
+    add("kernel ns/step on 1 thread vs plain C -O3", ratio, f"<= {TARGETS['c_ratio']}x",
+        None if ratio is None else ratio <= TARGETS["c_ratio"], "x",
+        f"kernel {r['kernel_ns_per_step_1thread']:.1f} ns, C "
+        + (f"{c['ns_per_step']:.1f} ns" if c["available"] else f"skipped: {c['reason']}"),
+        sections=("kernel",))
+    sp = r["ratios"]["scipy_over_kernel_per_impact"]
+    acc_ok = r["scipy"]["reached_kernel_accuracy"]
+    add("speed-up per impact vs solve_ivp(RK23), equal depth accuracy", sp,
+        f">= {TARGETS['scipy_speedup']:.0f}x", sp >= TARGETS["scipy_speedup"], "x",
+        "rtol " + ", ".join(f"{n} {s['rtol']:.0e}" for n, s in r["scipy"]["per_preset"].items())
+        + ("" if acc_ok else "; solve_ivp did not reach the kernel's accuracy at any rtol tried"),
+        sections=("kernel", "scipy"))
+    npx = r["ratios"]["numpy_over_kernel_per_impact"]
+    add("speed-up per impact vs NumPy RK23 (1 thread each)", npx,
+        f">= {TARGETS['numpy_speedup']:.0f}x", npx >= TARGETS["numpy_speedup"], "x",
+        f"NumPy {r['numpy']['ns_per_impact_step']:.0f} ns per impact-step on "
+        f"{r['numpy']['n_impacts']} impacts; kernel on {r['threads']} threads: "
+        f"{r['numpy']['us_per_impact'] / r['kernel_us_per_impact_all_threads']:.3g}x; plain C: "
+        + (f"{r['numpy']['us_per_impact'] / c['us_per_impact']:.3g}x" if c["available"]
+           else "n/a"), sections=("kernel", "numpy"))
+    add(f"parallel efficiency on {r['threads']} threads", r["parallel_efficiency"],
+        f">= {TARGETS['parallel_efficiency']:.0%}",
+        None if r["threads"] < 2 else r["parallel_efficiency"] >= TARGETS["parallel_efficiency"],
+        "", "one thread only on this machine" if r["threads"] < 2 else
+        f"a batch sorted by cost: {r['kernel']['parallel_efficiency_sorted_batch']:.0%}",
+        sections=("kernel",))
+    e = r["effects"]
+    er = e.get("kernel_over_c")
+    add(f"effects cost only their arithmetic ({e['model']} vs the same in C)", er,
+        f"<= {TARGETS['c_ratio']}x, baseline too", None if er is None else
+        (er <= TARGETS["c_ratio"] and ratio <= TARGETS["c_ratio"]), "x",
+        f"{e['model']} adds {e['extra_ns_per_step']:+.1f} ns/step to the kernel "
+        f"({e['ns_per_step_1thread']:.1f} ns/step)"
+        + (f", {e['c_extra_ns_per_step']:+.1f} ns/step to C ({e['c_ns_per_step']:.1f})"
+           if er is not None else "; no C compiler: not compared")
+        + (f"; baseline kernel/C {ratio:.2f}x" if ratio is not None else ""),
+        sections=("effects",))
+    cli = r["cli"]
+    first = cli.get("to_first_impact_s")
+    add("warm CLI start, first impact included", cli["warm_s"],
+        f"< {TARGETS['cli_start_s']:.0f} s", cli["warm_s"] < TARGETS["cli_start_s"], "s",
+        f"`{cli['command']}`, second of two runs, whole command (an upper bound)"
+        + (f"; imports + parser + kernel module: {first:.2f} s" if first is not None else ""))
+    m = r["memory"]
+    mem_ok = (m["bytes_per_impact"] <= 2 * m["input_plus_output_bytes_per_impact"]
+              and m["traced_peak_at_dt_over_2_vs_dt"] < 1.05)
+    add("memory for a 10^6-impact batch", m["bytes_for_1e6"] / 2**20,
+        "inputs + outputs only", mem_ok, "MiB",
+        f"{m['bytes_per_impact']:.0f} B/impact (inputs + outputs {m['input_plus_output_bytes_per_impact']} B;"
+        f" keeping the state per step would be {m['bytes_per_impact_if_state_per_step_kept'] / 1024:.0f} KiB);"
+        f" x{m['traced_peak_at_dt_over_2_vs_dt']:.2f} at dt/2"
+        + (f"; extrapolated from {m['n_measured']}" if m["extrapolated_to_1e6"] else ""))
+    cd = r["choose_dt"]["mml"]
+    sweep = "; ".join(f"tol {k}: {v['saving']:+.0%}" for k, v in cd["by_tolerance"].items())
+    add(f"choose_dt({DEPTH_TOL_M:g} m) on the MML workload, time saved", cd["saving"],
+        f"depth error <= {DEPTH_TOL_M:g} m",
+        all(v["meets_tolerance"] for n in ("mml", "lab")
+            for v in r["choose_dt"][n]["by_tolerance"].values()), "",
+        f"dt {cd['dt_chosen_s']}; depth error {cd['depth_error_fixed_m']:.1e} m fixed, "
+        f"{cd['depth_error_chosen_m']:.1e} m chosen; MML {sweep}; lab saves "
+        f"{r['choose_dt']['lab']['saving']:.0%}", sections=("choose_dt",))
+    return out

@@ -1,0 +1,172 @@
+"""The benchmark's alternatives compute the same model as the kernel; choose_dt keeps its
+promise; run_bench returns every figure issue 5 names.  No timing is asserted here."""
+
+import numpy as np
+import pytest
+
+import penrisk
+from penrisk.core.layout import DT, N_INPUTS
+from penrisk.core.stability import SAFETY, check_step, max_stable_dt
+from penrisk.presets import LAB, MARS_DEM, MML, WF34
+from penrisk.simulate import rows_from_table
+from penrisk.stepsize import BASE_DT_S, choose_dt, estimated_depth_error
+
+LAB_V0 = np.array([3.0, 6.5, 9.6, 10.0])
+MML_V0 = np.array([40.0, 50.0, 60.0])  # 60 m/s bottoms the limiter out
+
+
+def _rows(probe, soil, v0s, dt=1e-5):
+    base = penrisk.Impact(probe, soil, float(v0s[0]), solver=penrisk.Solver(dt_s=dt))
+    return rows_from_table({"v0_mps": np.asarray(v0s, float)}, base)
+
+
+def _mixed_rows():
+    return np.vstack([_rows(LAB, WF34, LAB_V0), _rows(MML, MARS_DEM, MML_V0)])
+
+
+def _kernel(rows):
+    out, _ = penrisk.run_rows(rows)
+    return out
+
+
+# ---------------------------------------------------------------- NumPy RK23
+
+def test_numpy_rk23_agrees_with_kernel():
+    from penrisk.bench.numpy_rk23 import run_numpy
+
+    rows = _mixed_rows()
+    k = _kernel(rows)
+    n = run_numpy(rows)
+    np.testing.assert_allclose(n["depth_m"], k["depth_m"], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(n["n_steps"], k["n_steps"])
+    np.testing.assert_array_equal(n["bottomed"], k["bottomed"])
+    np.testing.assert_allclose(n["payload_peak_g"], k["payload_peak_g"], rtol=1e-9)
+    np.testing.assert_allclose(n["crush_m"], k["crush_m"], rtol=0, atol=1e-12)
+    assert k["bottomed"].any() and not k["bottomed"].all()  # both limiter regimes covered
+
+
+def test_numpy_rk23_rigid_payload_and_own_dt():
+    import dataclasses as dc
+
+    from penrisk.bench.numpy_rk23 import run_numpy
+
+    rows = np.vstack([_rows(dc.replace(LAB, limiter=None), WF34, [3.1, 9.6], dt=2e-5),
+                      _rows(LAB, WF34, [5.0])])
+    k = _kernel(rows)
+    n = run_numpy(rows)
+    np.testing.assert_allclose(n["depth_m"], k["depth_m"], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(n["n_steps"], k["n_steps"])
+
+
+# ---------------------------------------------------------------- plain C loop
+
+@pytest.fixture(scope="module")
+def c_loop():
+    from penrisk.bench import c_reference
+
+    loop = c_reference.load()
+    if not loop.available:
+        pytest.skip(f"no C loop: {loop.reason}")
+    return loop
+
+
+def test_c_loop_agrees_with_kernel(c_loop):
+    from penrisk.core.layout import O_DEPTH, O_NSTEPS, O_PAYLOAD_G
+
+    rows = _mixed_rows()
+    k = _kernel(rows)
+    out = c_loop.run_rows(rows)
+    np.testing.assert_allclose(out[:, O_DEPTH], k["depth_m"], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(out[:, O_NSTEPS], k["n_steps"])
+    # -march=native may contract a*b+c into one FMA: rounding-level differences only.
+    np.testing.assert_allclose(out[:, O_PAYLOAD_G], k["payload_peak_g"], rtol=1e-9)
+
+
+def test_c_loop_depth_hardening_variant_agrees(c_loop):
+    from penrisk.bench import c_reference
+    from penrisk.core.layout import O_DEPTH, O_NSTEPS
+
+    loop = c_reference.load("depth_hardening")
+    if not loop.available:
+        pytest.skip(loop.reason)
+    model = penrisk.Model(["depth_hardening"])
+    base = _mixed_rows()
+    rows = np.hstack([base, np.full((len(base), 1), 0.7)])  # h = 0.7 m
+    k, _ = penrisk.run_rows(rows, model=model)
+    out = loop.run_rows(rows)
+    np.testing.assert_allclose(out[:, O_DEPTH], k["depth_m"], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(out[:, O_NSTEPS], k["n_steps"])
+    assert rows.shape[1] == N_INPUTS + 1
+
+
+# ---------------------------------------------------------------- choose_dt
+
+@pytest.mark.parametrize("tol", [1e-6, 1e-8])
+@pytest.mark.parametrize("case", ["lab", "mml"])
+def test_choose_dt_meets_its_tolerance(case, tol):
+    v0s = np.linspace(3.0, 10.0, 8) if case == "lab" else np.linspace(40.0, 60.0, 6)
+    rows = _rows(LAB, WF34, v0s) if case == "lab" else _rows(MML, MARS_DEM, v0s)
+    dt = choose_dt(rows, tol)
+    # Steps of the form 1e-5 * 2^k, stable with the safety margin, accepted by the check.
+    k = np.log2(dt / BASE_DT_S)
+    np.testing.assert_allclose(k, np.round(k), atol=1e-9)
+    assert np.all(dt <= SAFETY * max_stable_dt(rows) * (1 + 1e-12))
+    chosen = rows.copy()
+    chosen[:, DT] = dt
+    check_step(chosen)
+    assert np.all(estimated_depth_error(rows, dt) <= tol)
+    # Realised depth error against a reference four times finer than the finest step.
+    ref = rows.copy()
+    ref[:, DT] = min(dt.min() / 4, 5e-7)
+    err = np.abs(_kernel(chosen)["depth_m"] - _kernel(ref)["depth_m"])
+    assert np.all(err <= tol), (dt, err)
+
+
+def test_choose_dt_takes_the_largest_admissible_step():
+    rows = _rows(LAB, WF34, [3.0, 10.0])
+    dt = choose_dt(rows, 1e-6)
+    assert np.all(dt > 1e-5)  # the lab probe's step is neither stability- nor accuracy-bound
+    # Doubling any chosen step breaks either the stability margin or the error estimate.
+    bigger = 2 * dt
+    too_big = (bigger > SAFETY * max_stable_dt(rows)) | (estimated_depth_error(rows, bigger) > 1e-6)
+    from penrisk.stepsize import largest_stable_dt
+    too_big |= bigger > largest_stable_dt(rows)
+    assert too_big.all()
+
+
+def test_choose_dt_rejects_a_bad_tolerance():
+    with pytest.raises(ValueError, match="depth_tol_m"):
+        choose_dt(_rows(LAB, WF34, [5.0]), 0.0)
+
+
+# ---------------------------------------------------------------- run_bench
+
+REQUIRED = ["kernel_ns_per_step_1thread", "kernel_ns_per_step_all_threads",
+            "kernel_us_per_impact_1thread", "scipy_us_per_impact", "numpy_us_per_impact",
+            "threads", "depth_error_m"]
+
+
+def test_run_bench_returns_every_required_key(tmp_path):
+    import json
+
+    from penrisk.bench.run import run_bench
+    from penrisk.cli.bench import format_report, write_json_atomic
+
+    r = run_bench(quick=True, _n_impacts=4)
+    for key in REQUIRED:
+        assert key in r, key
+    for method in ("kernel", "numpy", "scipy", "c"):
+        assert method in r["depth_error_m"]
+    for key in REQUIRED[:-2]:
+        assert r[key] > 0
+    assert r["threads"] >= 1
+    assert r["depth_error_m"]["numpy"] == pytest.approx(r["depth_error_m"]["kernel"], abs=1e-12)
+    names = [t["name"] for t in r["targets"]]
+    assert len(names) == 8 and all(t["met"] in (True, False, None) for t in r["targets"])
+    text = format_report(r)
+    assert "PASS" in text or "SHORT" in text
+    path = tmp_path / "bench.json"
+    write_json_atomic(r, path)
+    back = json.loads(path.read_text())
+    assert set(REQUIRED) <= set(back)
+    assert not list(tmp_path.glob(".*.tmp"))
