@@ -242,3 +242,21 @@ def test_dask_workers_run_one_numba_thread_and_leave_this_process_alone(tmp_path
         cluster.close()
     assert os.environ.get("NUMBA_NUM_THREADS") == before
     assert numba.config.NUMBA_NUM_THREADS >= 1
+
+
+def test_step_per_sample_from_a_depth_tolerance(tmp_path, reference_run):
+    """[solver] depth_tol_m picks each sample's step; depths stay within the tolerance."""
+    cfg_path, _, (ref, _) = reference_run
+    text = cfg_path.read_text().replace("dt_s = 1e-5", "depth_tol_m = 1e-6")
+    path = tmp_path / "tol.toml"
+    path.write_text(text)
+    cfg = load_campaign(path).with_overrides(samples=400)
+    run_campaign(cfg, tmp_path / "tol.nc", progress=False)
+    data, _ = _data(tmp_path / "tol.nc")
+    k = np.log2(data["dt_s"] / 1e-5)
+    np.testing.assert_allclose(k, np.round(k), atol=1e-9)
+    # A bottomed limiter slams into its hard stop (k_stop = 50 k_LL), a kink the error bound
+    # does not cover: there even 1e-5 s is off by ~1e-4 m. Such a landing fails anyway.
+    ok = ~(data["timed_out"] | data["diverged"] | data["bottomed"]).astype(bool)
+    assert ok.sum() > 200
+    np.testing.assert_allclose(data["depth_m"][ok], ref["depth_m"][:400][ok], rtol=0, atol=1e-6)

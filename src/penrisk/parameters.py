@@ -159,14 +159,20 @@ class Solver:
     ----------
     dt_s : RK23 step [s]
     t_max_s : give up (flag ``timed_out``) after this long [s]
+    depth_tol_m : if set, choose the step per impact instead of ``dt_s``: the largest
+        ``1e-5 * 2**k`` s that is stable and keeps the depth error below this [m]
+        (:func:`penrisk.stepsize.choose_dt`)
     """
 
     dt_s: float = 1e-5
     t_max_s: float = 2.0
+    depth_tol_m: float | None = None
 
     def validate(self, where: str = "solver") -> None:
         _positive(where, "dt_s", self.dt_s)
         _positive(where, "t_max_s", self.t_max_s)
+        if self.depth_tol_m is not None:
+            _positive(where, "depth_tol_m", self.depth_tol_m)
         if self.dt_s >= self.t_max_s:
             raise ParameterError(f"{where}.dt_s = {self.dt_s} is not below t_max_s = {self.t_max_s}")
 

@@ -75,7 +75,11 @@ def impact_row(impact: Impact, model: Model = BASELINE, theta: Sequence[float] |
     if len(theta) != len(model.param_names):
         raise ParameterError(f"model {model.name} takes {len(model.param_names)} effect "
                              f"parameters {model.param_names}, got {len(theta)}")
-    return np.array([values[k] for k in INPUTS] + [float(t) for t in theta], dtype=np.float64)
+    row = np.array([values[k] for k in INPUTS] + [float(t) for t in theta], dtype=np.float64)
+    if impact.solver.depth_tol_m is not None:
+        from penrisk.stepsize import choose_dt
+        row[DT] = choose_dt(row[None, :], impact.solver.depth_tol_m)[0]
+    return row
 
 
 def rows_from_table(table: Mapping[str, object], base: Impact | None = None,

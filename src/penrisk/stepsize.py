@@ -37,6 +37,10 @@ Measured ``max err / (a_ev dt^2)`` over ``v0`` and ``dt`` from 1e-6 s to the saf
 step (kernel against itself at 5e-7 s): lab/WF 34 0.016, lab/Syar 0.013, lab with the
 3.31 kN limiter 0.030, lab rigid 0.032, MML/Mars DEM 0.45, MML rigid 0.017.
 
+Not covered: a limiter that bottoms out slams into its hard stop (``k_stop = 50 k_LL``),
+a kink hit at speed; there the depth error is of order 1e-4 m even at 1e-5 s.  Such a
+landing fails (``bottomed``) whatever its exact depth, so the bound leaves it out.
+
 Why not a pilot run (Richardson on two coarse steps per row)?  For the Micro Mars Lander
 the step is limited by stability, not by accuracy (the friction band of 1.4e-5 s to
 2.4e-5 s with the safety factor): two pilot runs at the largest admissible step and its half

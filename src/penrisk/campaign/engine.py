@@ -21,6 +21,7 @@ from penrisk.core.layout import DT, INPUTS
 from penrisk.core.stability import SAFETY, max_stable_dt
 from penrisk.parameters import Impact
 from penrisk.simulate import rows_from_table, run_rows
+from penrisk.stepsize import choose_dt
 from penrisk.terrain.rocks import RockField
 
 FAILURE_MODES = ("none", "too_shallow", "too_deep", "over_g", "bottomed", "rock_hit", "numerical")
@@ -188,7 +189,10 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
     # A sampled soil can be stiff enough that the configured step cannot be stable for that
     # sample (the friction band, mostly): such a sample runs at half its stability limit
     # instead of stopping the campaign; the step each sample used is kept in the result.
-    rows[:, DT] = np.minimum(rows[:, DT], SAFETY * max_stable_dt(rows))
+    if cfg.solver.depth_tol_m is not None:
+        rows[:, DT] = choose_dt(rows, cfg.solver.depth_tol_m)
+    else:
+        rows[:, DT] = np.minimum(rows[:, DT], SAFETY * max_stable_dt(rows))
     out["dt_s"] = rows[:, DT].copy()
     res, _ = run_rows(rows, t_max_s=cfg.solver.t_max_s, parallel=parallel,
                       labels=[f"sample {i}" for i in idx])
