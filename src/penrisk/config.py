@@ -27,7 +27,7 @@ import dataclasses
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from penrisk._util import did_you_mean
+from penrisk._util import did_you_mean, read_toml
 from penrisk.parameters import Impact, LoadLimiter, ParameterError, Probe, Soil, Solver
 from penrisk.presets import get_probe, get_soil
 
@@ -77,17 +77,8 @@ def _parse_value(key: str, raw: str):
 
 def load_toml(path: str | Path) -> dict[str, object]:
     """Flatten a TOML config into dotted keys, naming the file in every error."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python < 3.11
-        import tomli as tomllib
     path = Path(path)
-    if not path.is_file():
-        raise ParameterError(f"config file {path} does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"config file {path}: not valid TOML: {exc}") from None
+    data = read_toml(path, ParameterError, "config file")
     flat: dict[str, object] = {}
     for section, value in data.items():
         if isinstance(value, Mapping):

@@ -54,7 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
-from penrisk._util import did_you_mean
+from penrisk._util import did_you_mean, read_toml
 from penrisk.campaign.distributions import Distribution, DistributionError, parse_distribution, support
 from penrisk.errors import InputError
 from penrisk.parameters import LoadLimiter, Probe, Soil, Solver
@@ -168,18 +168,9 @@ class CampaignConfig:
 
 def load_campaign(path: str | Path) -> CampaignConfig:
     """Read and validate a campaign TOML file; raise :class:`CampaignConfigError`."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python < 3.11
-        import tomli as tomllib
     path = Path(path)
-    if not path.is_file():
-        raise CampaignConfigError(f"campaign config {path} does not exist")
+    data = read_toml(path, CampaignConfigError, "campaign config")
     text = path.read_text()
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CampaignConfigError(f"{path}: not valid TOML: {exc}") from None
     try:
         return _parse(path, text, data)
     except (CampaignConfigError, DistributionError) as exc:
@@ -386,15 +377,9 @@ def _soil_class(name: str, t: dict, path: Path) -> SoilClass:
 def _prior_class(name: str, prior_path: Path, where: str) -> SoilClass:
     """A soil class from ``calibrate --export-prior``: fitted values and covariance in log space."""
     try:
-        import tomllib
-    except ModuleNotFoundError:  # Python < 3.11
-        import tomli as tomllib
-    if not prior_path.is_file():
-        raise CampaignConfigError(f"{where}.prior: file {prior_path} does not exist")
-    try:
-        d = tomllib.loads(prior_path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise CampaignConfigError(f"{where}.prior: {prior_path}: not valid TOML: {exc}") from None
+        d = read_toml(prior_path, CampaignConfigError, "file")
+    except CampaignConfigError as exc:
+        raise CampaignConfigError(f"{where}.prior: {exc}") from None
     try:
         soil_t, prior = d["soil"], d["prior"]
         params = tuple(prior["params"])
