@@ -102,9 +102,8 @@ def test_growing_samples_keeps_the_first_rows(reference_run, tmp_path):
 def test_resume_after_kill_equals_uninterrupted_run(reference_run, tmp_path):
     cfg_path, _, (ref, _) = reference_run
     out = tmp_path / "killed.nc"
-    script = (f"from penrisk.campaign import load_campaign, run_campaign; "
-              f"run_campaign(load_campaign({str(cfg_path)!r}), {str(out)!r}, progress=False)")
-    proc = subprocess.Popen([sys.executable, "-c", script])
+    proc = subprocess.Popen([sys.executable, "-m", "penrisk", "run", str(cfg_path), "-o", str(out),
+                             "--quiet"])
     part = partial_dir(out)
     deadline = time.time() + 120
     while time.time() < deadline and len(list(part.glob("chunk_*.npz"))) < 2:
@@ -117,7 +116,8 @@ def test_resume_after_kill_equals_uninterrupted_run(reference_run, tmp_path):
     cfg = load_campaign(cfg_path)
     with pytest.raises(ResumeError, match="pass --resume to continue it"):
         run_campaign(cfg, out, progress=False)
-    run_campaign(cfg, out, resume=True, progress=False)
+    from penrisk.cli import main
+    assert main(["run", str(cfg_path), "-o", str(out), "--resume", "--quiet"]) == 0
     data, _ = _data(out)
     _assert_same(ref, data)
     assert not part.exists()
@@ -260,3 +260,18 @@ def test_step_per_sample_from_a_depth_tolerance(tmp_path, reference_run):
     ok = ~(data["timed_out"] | data["diverged"] | data["bottomed"]).astype(bool)
     assert ok.sum() > 200
     np.testing.assert_allclose(data["depth_m"][ok], ref["depth_m"][:400][ok], rtol=0, atol=1e-6)
+
+
+def test_run_command_prints_the_answer_and_refuses_bad_arguments(tmp_path, capsys):
+    from penrisk.cli import main
+    cfg = _config(tmp_path, samples=200, chunk=100)
+    out = tmp_path / "cli.nc"
+    assert main(["run", str(cfg), "-o", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert f"result written to {out}" in text and "P(success)" in text and "rock_strewn" in text
+    assert main(["run", str(cfg), "-o", str(out), "--quiet"]) == 2
+    assert "exists; pass --overwrite" in capsys.readouterr().err
+    assert main(["run", str(cfg), "-o", str(tmp_path / "x.nc"), "--samples", "0"]) == 2
+    assert "--samples 0: must be >= 1" in capsys.readouterr().err
+    assert main(["run", str(tmp_path / "missing.toml")]) == 2
+    assert "missing.toml does not exist" in capsys.readouterr().err
