@@ -275,3 +275,28 @@ def test_run_command_prints_the_answer_and_refuses_bad_arguments(tmp_path, capsy
     assert "--samples 0: must be >= 1" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "missing.toml")]) == 2
     assert "missing.toml does not exist" in capsys.readouterr().err
+
+
+def test_until_halfwidth_grows_the_samples_until_the_interval_is_narrow(tmp_path, capsys):
+    cfg = load_campaign(_config(tmp_path, samples=400, chunk=200))
+    out = tmp_path / "until.nc"
+    run_campaign(cfg, out, until_halfwidth=0.06, progress=True)
+    data, attrs = _data(out)
+    n = attrs["samples"]
+    assert n > 400 and n % 200 == 0
+    from penrisk.campaign.stats import success_interval
+    widths = []
+    for t in range(4):
+        m = data["terrain"] == t
+        _, lo, hi = success_interval(data["success"][m], data["replicate"][m], "random")
+        widths.append((hi - lo) / 2)
+    assert max(widths) <= 0.06
+    assert "growing to" in capsys.readouterr().err
+    # The grown run's first rows are the small run's: nothing computed was thrown away.
+    run_campaign(cfg, tmp_path / "small.nc", progress=False)
+    small, _ = _data(tmp_path / "small.nc")
+    np.testing.assert_array_equal(small["depth_m"], data["depth_m"][:400])
+    with pytest.raises(ResumeError, match="needs the random or sobol sampler"):
+        run_campaign(load_campaign(_config(tmp_path, samples=100, sampler="lhs", name="l")),
+                     tmp_path / "lhs.nc", until_halfwidth=0.05, progress=False)
+    assert not partial_dir(tmp_path / "lhs.nc").exists()  # refused before anything was written

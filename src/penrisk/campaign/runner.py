@@ -77,6 +77,9 @@ def run_campaign(cfg: CampaignConfig, out_path: str | Path, *, resume: bool = Fa
     max_samples : the most samples ``until_halfwidth`` may reach
     """
     out_path = Path(out_path)
+    if until_halfwidth is not None and cfg.sampler == "lhs":
+        raise ResumeError("--until-halfwidth needs the random or sobol sampler: a Latin hypercube "
+                          "cannot grow without changing every row")
     if not out_path.resolve().parent.is_dir():
         raise ResumeError(f"cannot write {out_path}: directory {out_path.resolve().parent} does not exist")
     part = partial_dir(out_path)
@@ -96,9 +99,6 @@ def run_campaign(cfg: CampaignConfig, out_path: str | Path, *, resume: bool = Fa
         part.mkdir()
     _write_manifest(part, cfg)
 
-    if until_halfwidth is not None and cfg.sampler == "lhs":
-        raise ResumeError("--until-halfwidth needs the random or sobol sampler: a Latin hypercube "
-                          "cannot grow without changing every row")
     client, cluster = _connect(dask) if dask else (None, None)
     try:
         while True:
