@@ -300,3 +300,12 @@ def test_until_halfwidth_grows_the_samples_until_the_interval_is_narrow(tmp_path
         run_campaign(load_campaign(_config(tmp_path, samples=100, sampler="lhs", name="l")),
                      tmp_path / "lhs.nc", until_halfwidth=0.05, progress=False)
     assert not partial_dir(tmp_path / "lhs.nc").exists()  # refused before anything was written
+
+
+def test_bad_dask_address_is_refused_before_anything_is_written(tmp_path):
+    cfg = load_campaign(_config(tmp_path, samples=100, chunk=100))
+    with pytest.raises(ResumeError, match=r"--dask 'local:two': use local:N"):
+        run_campaign(cfg, tmp_path / "d.nc", dask="local:two", progress=False)
+    with pytest.raises(ResumeError, match="use local:N or a scheduler address"):
+        run_campaign(cfg, tmp_path / "d.nc", dask="myhost:8786", progress=False)
+    assert not partial_dir(tmp_path / "d.nc").exists()

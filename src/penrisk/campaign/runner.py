@@ -95,12 +95,11 @@ def run_campaign(cfg: CampaignConfig, out_path: str | Path, *, resume: bool = Fa
             raise ResumeError(f"an interrupted run of this result is in {part}: pass --resume to "
                               "continue it, or delete that directory to start afresh")
         _check_manifest(cfg, part, growing=until_halfwidth is not None)
-    else:
-        part.mkdir()
-    _write_manifest(part, cfg)
-
+    # Connect before anything lands on disk: a bad cluster address leaves nothing behind.
     client, cluster = _connect(dask) if dask else (None, None)
     try:
+        part.mkdir(exist_ok=True)
+        _write_manifest(part, cfg)
         while True:
             _run_chunks(cfg, part, client, progress)
             if until_halfwidth is None:
