@@ -21,6 +21,8 @@ COMMANDS = {
     "query": "penrisk.cli.query",
     "report": "penrisk.cli.report",
     "sensitivity": "penrisk.cli.sensitivity",
+    "calibrate": "penrisk.cli.calibrate",
+    "diagnose": "penrisk.cli.diagnose",
     "bench": "penrisk.cli.bench",
 }
 

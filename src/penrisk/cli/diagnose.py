@@ -1,0 +1,82 @@
+"""``penrisk diagnose``: what is the model missing?"""
+
+from __future__ import annotations
+
+HELP = "find what the model misses: residual trends, effects ranked by cross-validation"
+DESCRIPTION = """\
+Calibrate the baseline to a drop-test campaign and show where it fails: the trends of its
+residuals with impact velocity, depth, soil, mass, limiter and stones, and over time
+within the traces.  Then try every effect of the library in turn (and every effect of
+--effect-file), each recalibrated with the soil coefficients, and rank them by their
+cross-validated score, not by training error.  A candidate is significant when it lowers
+the baseline's cross-validated score by at least 10 % and by more than twice the standard
+error of the paired per-test difference.  The force the baseline misses is fitted, with a
+sparse regression, against monomials in depth z and velocity v up to third order (1, z,
+v, z^2, z v, v^2, z^3, z^2 v, z v^2, v^3): from the accelerometer traces where there are
+any, else from the summary values; so an effect that is not in the library still shows
+its shape.  Ends with a plain verdict.
+
+CAMPAIGN_DIR is a campaign directory or the name of a shipped campaign.
+
+examples:
+  penrisk diagnose paper-table5 --cv 5
+  penrisk diagnose my-tests/ --effect-file crust.py --json diag.json --plot diag.png
+"""
+
+
+def configure(p):
+    from penrisk.cli.calibrate import add_common
+    p.add_argument("campaign", metavar="CAMPAIGN_DIR",
+                   help="campaign directory, or the name of a shipped campaign")
+    p.add_argument("--effect-file", dest="effect_files", action="append", default=[],
+                   metavar="FILE.py", help="add every effect a user file declares "
+                   "(@penrisk.effect) to the candidates (repeatable)")
+    p.add_argument("--library", default="all", metavar="all|none|NAME,NAME",
+                   help="which library effects to try (default all)")
+    add_common(p)
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def run(args) -> int:
+    import sys
+
+    from penrisk.calibration import diagnose, plot_diagnosis
+    from penrisk.cli import CLIError
+    from penrisk.cli.calibrate import check_outputs, load_effects, parse_cv
+    from penrisk.cli.compare import resolve_campaign
+    from penrisk.io.files import write_json
+    from penrisk.measurements import read_campaign
+
+    if args.dt is not None and not args.dt > 0:
+        raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
+    cv = parse_cv(args.cv)
+    if cv is None:
+        raise CLIError("--cv none: diagnose ranks candidates by their cross-validated score; "
+                       "give loo or K")
+    path = resolve_campaign(args.campaign)
+    check_outputs(args.json, plot=args.plot)
+    extra = load_effects([], args.effect_files)
+    lib = args.library.strip()
+    if lib.lower() == "all":
+        library = True
+    elif lib.lower() == "none":
+        library = False
+    else:
+        from penrisk.effects.registry import get_effect
+        library = [n.strip() for n in lib.split(",") if n.strip()]
+        for n in library:
+            get_effect(n)  # an unknown name: EffectError with did-you-mean
+    if library is False and not extra:
+        raise CLIError("--library none and no --effect-file: there is no candidate to try")
+    ds = read_campaign(path)
+    progress = None if args.quiet else (lambda s: print(f"  {s}", file=sys.stderr, flush=True))
+    result = diagnose(ds, extra_effects=extra, cv=cv, dt_s=args.dt, library=library,
+                      progress=progress)
+    print(result.table())
+    if args.json:
+        write_json(result.to_json_dict(), args.json)
+        print(f"\nresult written to {args.json}")
+    if args.plot:
+        plot_diagnosis(result, args.plot)
+        print(f"{'' if args.json else chr(10)}plot written to {args.plot}")
+    return 0
