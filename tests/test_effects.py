@@ -118,3 +118,13 @@ def test_effects_run_in_a_batch_on_mars():
     out = penrisk.simulate_batch({"v0_mps": [40.0, 50.0, 60.0]},
                                  base=penrisk.Impact(MML, MARS_DEM, 50.0), model=m)
     assert (out["depth_m"] > 0).all() and not out["diverged"].any()
+
+
+def test_a_user_effect_cannot_take_a_library_name(tmp_path):
+    get_effect("tilt_loss")  # the library is loaded
+    path = tmp_path / "clash.py"
+    path.write_text("import penrisk\n@penrisk.effect(name='tilt_loss', params={})\n"
+                    "def tilt_loss(z, v, theta):\n    return 0.0\n")
+    with pytest.raises(EffectError, match="effect name 'tilt_loss' is already taken by "
+                                          "penrisk's effect library"):
+        load_effects_file(path)

@@ -90,6 +90,12 @@ def register(effect: Effect) -> Effect:
         if not lo <= init <= hi:
             raise EffectError(f"effect {effect.name!r}, parameter {p!r}: initial {init} is not "
                               f"within its bounds [{lo}, {hi}]")
+    taken = LIBRARY.get(effect.name)
+    # A user effect may not shadow a shipped one; a user file loaded again (or another
+    # file declaring the same name) replaces the earlier user effect.
+    if taken is not None and taken.source_file is None and effect.source_file is not None:
+        raise EffectError(f"effect name {effect.name!r} is already taken by penrisk's effect "
+                          "library; give your effect another name")
     LIBRARY[effect.name] = effect
     return effect
 
