@@ -32,15 +32,14 @@ Conventions
 from __future__ import annotations
 
 import math
-import os
 import pathlib
-import uuid
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
 
+from penrisk.io.files import atomic_path
 from penrisk.measurements.campaign import (
     MEASURED,
     SERIES_SIGNALS,
@@ -488,23 +487,11 @@ def compare_campaign(path_or_ds, soils: Mapping[str, Soil] | None = None, model=
 
 # --------------------------------------------------------------------------- plot
 
-def _atomic_target(path) -> tuple[pathlib.Path, pathlib.Path]:
-    # Not mkstemp: its 0600 mode would stay on the file; a plain open respects the umask.
-    path = pathlib.Path(path)
-    tmp = path.resolve().parent / f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
-    return path, tmp
-
-
 def write_text_atomic(text: str, path) -> pathlib.Path:
     """Write ``text`` to ``path`` through a temporary file in the same directory."""
-    path, tmp = _atomic_target(path)
-    try:
+    with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    return pathlib.Path(path)
 
 
 def write_json(result: CompareResult, path) -> pathlib.Path:
@@ -632,14 +619,9 @@ def plot_compare(result: CompareResult, path, title: str | None = None) -> pathl
     fig.suptitle(title, fontsize=11)
     _place_labels(fig, requests)
 
-    path, tmp = _atomic_target(path)
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    return pathlib.Path(path)
 
 
 def _place_labels(fig, requests, fontsize=7.0):

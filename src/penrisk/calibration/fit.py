@@ -65,6 +65,7 @@ import csv
 import dataclasses
 import io
 import math
+import pathlib
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field

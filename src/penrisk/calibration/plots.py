@@ -4,11 +4,11 @@ atomically, like :func:`penrisk.compare.plot_compare`)."""
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
-from penrisk.compare import QUANTITIES, _atomic_target
+from penrisk.compare import QUANTITIES
+from penrisk.io.files import atomic_path
 
 
 def _figure(size):
@@ -20,13 +20,8 @@ def _figure(size):
 
 
 def _save(fig, path):
-    path, tmp = _atomic_target(path)
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path
 
 

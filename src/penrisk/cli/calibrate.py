@@ -137,8 +137,8 @@ def run(args) -> int:
     if args.export_soils:
         result.export_soils_csv(args.export_soils)
         written.append(f"fitted soils written to {args.export_soils}"
-                       + (f" (effect parameters are not soil columns: run compare with "
-                          f"--effect and these values: " + ", ".join(
+                       + (" (effect parameters are not soil columns: run compare with "
+                          "--effect and these values: " + ", ".join(
                               f"{n} = {v:.6g}" for n, v in zip(
                                   result.param_names[2 * len(result.soils):], result.theta)) + ")"
                           if result.theta else ""))

@@ -19,7 +19,6 @@ from numba import prange
 from penrisk.core.jit import jit
 
 from penrisk.core.forces import (
-    FRICTION_BAND_MPS,
     bearing_force,
     drag_force,
     friction_force,
