@@ -39,7 +39,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from penrisk.calibration.fit import CalibrationResult, _as_dataset, _clean, _g, calibrate
+from penrisk.calibration.fit import CalibrationResult, _as_dataset, _g, calibrate
+from penrisk.io.files import json_safe
 from penrisk.effects.registry import BASELINE, LIBRARY, Effect, Model, get_effect
 
 SIGNIFICANT_IMPROVEMENT = 0.10
@@ -86,7 +87,7 @@ class Candidate:
     source_file: str | None = None
 
     def to_json_dict(self) -> dict:
-        return _clean({"effect": self.effect, "source_file": self.source_file,
+        return json_safe({"effect": self.effect, "source_file": self.source_file,
                        "score": self.result.score, "score_cv": self.score_cv,
                        "improvement": self.improvement,
                        "paired_gain": {"mean": self.gain_mean, "stderr": self.gain_se,
@@ -126,7 +127,7 @@ class DiagnoseResult:
         "residual_terms": [...] (most important first), "residual_force": {...},
         "verdict"}``."""
         rt = dict(self.residual_terms)
-        return _clean({"campaign": self.baseline.campaign_name,
+        return json_safe({"campaign": self.baseline.campaign_name,
                        "campaign_path": self.baseline.campaign_path, "cv": self.cv,
                        "baseline": self.baseline.to_json_dict(),
                        "candidates": [c.to_json_dict() for c in self.candidates],

@@ -40,7 +40,7 @@ jumps (and the fitted uncertainties become far too small).  The interval average
 continuously with the jump.  For speed only, the trace is recorded every ``trace_stride``
 steps (at least four records per sample interval) into a buffer reused between calls and
 sized to the measured span (the kernel keeps integrating beyond it without recording), and
-the step is chosen per row (:func:`choose_dt`).
+the step is chosen per row (:func:`calibration_dt`).
 
 After the predicted stop (default mode) the bodies are at rest: the depth holds its value
 at the stop instant (:func:`settle_records`: the kernel's last step ends inside the
@@ -97,8 +97,12 @@ _TRACE_INDEX = {s: [name for name, _, _ in TRACE].index(_TRACE_CHANNEL[s])
                 for s in SERIES_SIGNALS}
 
 
-def choose_dt(rows: np.ndarray, dt_s: float | None = None) -> np.ndarray:
-    """The step per row [s]: ``dt_s`` if given, else ``min(DT_CAP_S, SAFETY * max_stable_dt)``."""
+def calibration_dt(rows: np.ndarray, dt_s: float | None = None) -> np.ndarray:
+    """The step per row [s]: ``dt_s`` if given, else ``min(DT_CAP_S, SAFETY * max_stable_dt)``.
+
+    Not :func:`penrisk.stepsize.choose_dt`: that bound is for a stated depth accuracy;
+    a fit also needs outputs smooth in the parameters, which this fixed cap was measured
+    to give on Table 5 (see ``DT_CAP_S``)."""
     if dt_s is not None:
         return np.full(len(rows), float(dt_s))
     return np.minimum(DT_CAP_S, SAFETY * max_stable_dt(rows))
@@ -251,7 +255,7 @@ class CampaignEvaluator:
     model : the model variant (effects switched on)
     soils : the soils to build the rows from, by name (their Cd and Cms are overwritten
         by every trial; they must be finite only so that the rows validate)
-    dt_s : a fixed step for every row [s]; default :func:`choose_dt`
+    dt_s : a fixed step for every row [s]; default :func:`calibration_dt`
     trace_weight, max_trace_points : see the module docstring; ``max_trace_points=None``
         uses every measured sample (for reporting RMSEs over all of them)
     """
@@ -270,7 +274,7 @@ class CampaignEvaluator:
         impacts = campaign_impacts(ds, soils, Solver(dt_s=1e-5, t_max_s=self.t_max_s))
         from penrisk.simulate import impact_row
         self.base_rows = np.stack([impact_row(i, model) for i in impacts])
-        self.base_rows[:, DT] = choose_dt(self.base_rows, dt_s)
+        self.base_rows[:, DT] = calibration_dt(self.base_rows, dt_s)
         if dt_s is not None:  # a step the user chose must be stable at the start values
             from penrisk.core.stability import check_step
             check_step(self.base_rows, self.test_ids)
@@ -570,5 +574,5 @@ def check_measured(ds: xr.Dataset) -> None:
 
 
 __all__ = ["CampaignEvaluator", "DEFAULT_SIGMA", "DT_CAP_S", "MAX_TRACE_POINTS", "PENALTY",
-           "TRACE_WEIGHT", "check_measured", "choose_dt", "flags", "interval_average",
+           "TRACE_WEIGHT", "check_measured", "calibration_dt", "flags", "interval_average",
            "soils_of_campaign", "trace_noise"]

@@ -82,6 +82,7 @@ from penrisk.compare import QUANTITIES, _UNITS
 from penrisk.core.layout import DT
 from penrisk.effects.registry import BASELINE, Effect, EffectError, Model
 from penrisk.errors import InputError
+from penrisk.io.files import json_safe
 from penrisk.parameters import Soil
 
 PRIOR_SIGMA_LOG = math.log(3.0)
@@ -416,7 +417,7 @@ class CalibrationResult:
             i = self.param_names.index(f"{name}.Cd")
             soils[name] = {"Cd": s.Cd, "Cms": s.Cms,
                            "cov_log": self.cov[i:i + 2, i:i + 2].tolist()}
-        return _clean({
+        return json_safe({
             "campaign": self.campaign_name, "campaign_path": self.campaign_path,
             "model": self.model_name, "effects": self.effects,
             "effect_files": [e.source_file for e in self.model.effects if e.source_file],
@@ -599,17 +600,6 @@ def _g(x, signed=False) -> str:
     if x is None or not isinstance(x, (int, float, np.floating)) or not math.isfinite(x):
         return "-"
     return f"{x:+.4g}" if signed else f"{x:.4g}"
-
-
-def _clean(obj):
-    from penrisk.io.files import _clean as clean
-    if isinstance(obj, np.ndarray):
-        return clean(obj.tolist())
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    return clean(obj)
 
 
 # --------------------------------------------------------------------------- calibrate

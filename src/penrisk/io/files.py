@@ -24,22 +24,25 @@ def atomic_path(path: str | Path):
             tmp.unlink()
 
 
-def _clean(obj):
+def json_safe(obj):
+    """``obj`` with numpy scalars and arrays as Python values and NaN/inf as None."""
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
+    if hasattr(obj, "tolist") and getattr(obj, "ndim", 0) > 0:  # numpy arrays
+        return json_safe(obj.tolist())
     if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
+        return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
+        return [json_safe(v) for v in obj]
     if hasattr(obj, "item") and callable(obj.item):  # numpy scalars
-        return _clean(obj.item())
+        return json_safe(obj.item())
     return obj
 
 
 def write_json(obj, path: str | Path) -> None:
     """JSON with NaN/inf written as null (valid JSON), atomically."""
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(_clean(obj), indent=2) + "\n")
+        tmp.write_text(json.dumps(json_safe(obj), indent=2) + "\n")
 
 
 def write_netcdf(ds, path: str | Path) -> None:
