@@ -27,8 +27,13 @@ def bearing_stiffnesses(Cms, rho, g, area, E, nu, radius):
     """
     f_ms = Cms * rho * g * area
     k_s = 2.0 * E * radius / (1.0 - nu)
-    k_ser = f_ms * k_s / (f_ms + k_s) if f_ms > 0.0 else 0.0
-    return f_ms, k_s, k_ser
+    return f_ms, k_s, series_stiffness(f_ms, k_s)
+
+
+@jit
+def series_stiffness(f_ms, k_s):
+    """``f_ms k_s / (f_ms + k_s)`` [N/m]: the plastic and elastic springs in series."""
+    return f_ms * k_s / (f_ms + k_s) if f_ms > 0.0 else 0.0
 
 
 @jit

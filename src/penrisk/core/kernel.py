@@ -19,11 +19,13 @@ from numba import prange
 from penrisk.core.jit import jit
 
 from penrisk.core.forces import (
+    bearing_stiffnesses,
     bearing_force,
     drag_force,
     friction_force,
     hermite_peak,
     limiter_force,
+    series_stiffness,
 )
 from penrisk.core.layout import (
     CD, CMS, DIAM, DT, E_SOIL, F_LIM, G0, GRAV, GUARD, HAS_LL, K0, K_LL, K_STOP, L_BODY,
@@ -48,11 +50,6 @@ from penrisk.effects.neglect import (
 _PULSE_BINS = 64
 # A state this far beyond anything physical is a numerical blow-up, not an impact.
 _RUNAWAY_FACTOR = 100.0
-
-
-@jit
-def _series(f, k_s):
-    return f * k_s / (f + k_s) if f > 0.0 else 0.0
 
 
 @jit
@@ -88,8 +85,8 @@ def _soil(z, v, z_max, row, theta, drag_b, f_ms0, k_s, k_ser0, fric_c, body_leng
     if z < 0.0 or (z == 0.0 and v <= 0.0):
         return 0.0, 0.0, 0.0, 0.0
     if BEARING_VARIES:
-        k_load = _series(f_ms0 * bearing_factor(z, v, row, theta), k_s)
-        k_env = _series(f_ms0 * bearing_factor(z_max, v, row, theta), k_s)
+        k_load = series_stiffness(f_ms0 * bearing_factor(z, v, row, theta), k_s)
+        k_env = series_stiffness(f_ms0 * bearing_factor(z_max, v, row, theta), k_s)
     else:
         k_load = k_ser0
         k_env = k_ser0
@@ -183,9 +180,8 @@ def run_one(row, t_max, out, trace, trace_stride):
     area = math.pi * bearing_radius * bearing_radius
     rho = row[RHO]
     drag_b = face * row[CD] * rho * area
-    f_ms0 = face * row[CMS] * rho * g * area
-    k_s = 2.0 * row[E_SOIL] * bearing_radius / (1.0 - row[NU])
-    k_ser0 = _series(f_ms0, k_s)
+    f_ms0, k_s, k_ser0 = bearing_stiffnesses(face * row[CMS], rho, g, area, row[E_SOIL],
+                                             row[NU], bearing_radius)
     fric_c = row[MU] * row[K0] * rho * g * math.pi * row[DIAM]
     body_length = row[L_BODY]
     k_ll = row[K_LL]
