@@ -4,13 +4,22 @@ Each function is one term of ``shared/MODEL.md`` (after Feldmann et al., section
 adapted Bendix's footpad-soil law via Witte et al.), on floats in SI units, so the kernel
 can inline it and a test can call it directly.  Sign convention: positive down; a soil
 force that is positive resists downward motion.
+
+The laws are written in *select form*: every branch's value is computed and the one that
+applies is picked (``a if cond else b`` on values already computed).  That is what lets
+LLVM turn the step loop of :func:`penrisk.core.kernel.run_lanes` into SIMD code across
+impacts: a branch that differs between lanes cannot be vectorised, a select can.  The
+values are exactly those of the branching form (a discarded branch may compute an inf or
+a NaN; floating-point exceptions are masked, and it is discarded).  ``lane_inline``
+puts each law into its caller's numba IR: a call left in the loop would also stop the
+vectoriser.
 """
 
 from __future__ import annotations
 
 import math
 
-from penrisk.core.jit import jit
+from penrisk.core.jit import jit, lane_inline
 
 FRICTION_BAND_MPS = 1e-3
 """Half-width of the velocity band over which the Coulomb friction sign is made continuous
@@ -30,13 +39,14 @@ def bearing_stiffnesses(Cms, rho, g, area, E, nu, radius):
     return f_ms, k_s, series_stiffness(f_ms, k_s)
 
 
-@jit
+@jit(inline=lane_inline)
 def series_stiffness(f_ms, k_s):
     """``f_ms k_s / (f_ms + k_s)`` [N/m]: the plastic and elastic springs in series."""
-    return f_ms * k_s / (f_ms + k_s) if f_ms > 0.0 else 0.0
+    k = f_ms * k_s / (f_ms + k_s)
+    return k if f_ms > 0.0 else 0.0
 
 
-@jit
+@jit(inline=lane_inline)
 def bearing_force(z, z_max, k_ser_z, k_ser_zmax, k_s):
     """Elastic-plastic, unidirectional bearing ``F_ms`` [N] (paper Table 2, algebraic form).
 
@@ -53,23 +63,24 @@ def bearing_force(z, z_max, k_ser_z, k_ser_zmax, k_s):
     deepest point the soil unloads and reloads along ``k_s``, and never pulls (clip at 0).
     The force is a function of state and history, so it cannot drift.
     """
-    if z >= z_max:
-        return k_ser_z * z
-    f = k_ser_zmax * z_max - k_s * (z_max - z)
-    return f if f > 0.0 else 0.0
+    f_envelope = k_ser_z * z
+    f_unload = k_ser_zmax * z_max - k_s * (z_max - z)
+    f_unload = f_unload if f_unload > 0.0 else 0.0
+    return f_envelope if z >= z_max else f_unload
 
 
-@jit
+@jit(inline=lane_inline)
 def drag_force(v, drag_b):
     """Dispersion drag ``F_dd = Cd rho A v^2`` [N] while moving into the soil, else 0.
 
     ``drag_b = Cd rho A`` [kg/m].  Acting only for ``v > 0`` is a MODEL.md choice: the
     soil displaced ahead of the nose is not dragged back on rebound.
     """
-    return drag_b * v * v if v > 0.0 else 0.0
+    f = drag_b * v * v
+    return f if v > 0.0 else 0.0
 
 
-@jit
+@jit(inline=lane_inline)
 def friction_force(z, v, fric_c, body_length):
     """Shaft friction ``F_fr = mu K0 rho g (pi D) I(z) s(v)`` [N] (MODEL.md choice).
 
@@ -78,19 +89,16 @@ def friction_force(z, v, fric_c, body_length):
     is partly embedded, ``L (z - L/2)`` once buried.  The sign is continuous over
     ``|v| < 1e-3 m/s`` so the force is a continuous function of state.
     """
-    if z <= body_length:
-        embedded = 0.5 * z * z
-    else:
-        embedded = body_length * (z - 0.5 * body_length)
+    partly = 0.5 * z * z
+    buried = body_length * (z - 0.5 * body_length)
+    embedded = partly if z <= body_length else buried
     s = v / FRICTION_BAND_MPS
-    if s > 1.0:
-        s = 1.0
-    elif s < -1.0:
-        s = -1.0
+    s = 1.0 if s > 1.0 else s
+    s = -1.0 if s < -1.0 else s
     return fric_c * embedded * s
 
 
-@jit
+@jit(inline=lane_inline)
 def limiter_force(c, c_max, k_ll, f_lim, stroke, k_stop, guard):
     """Load limiter force on the payload ``F_LL`` [N] and its plastic crush ``delta`` [m].
 
@@ -109,23 +117,20 @@ def limiter_force(c, c_max, k_ll, f_lim, stroke, k_stop, guard):
     cm = c if c > c_max else c_max
     c_el = f_lim / k_ll
     delta = cm - c_el
-    if delta < 0.0:
-        delta = 0.0
-    elif delta > stroke:
-        delta = stroke
+    delta = 0.0 if delta < 0.0 else delta
+    delta = stroke if delta > stroke else delta
     e = c - delta
-    bottomed = False
-    if e <= 0.0:
-        f = 0.0
-    elif k_ll * e <= f_lim:
-        f = k_ll * e
-    elif delta < stroke:
-        f = f_lim
-    else:
-        f = f_lim + k_stop * (e - c_el)
-        bottomed = True
-    if c < -guard:
-        f -= k_stop * (-guard - c)
+    slack = e <= 0.0
+    f_elastic = k_ll * e
+    elastic = f_elastic <= f_lim
+    crushing = delta < stroke
+    f_stop = f_lim + k_stop * (e - c_el)
+    f = f_lim if crushing else f_stop
+    f = f_elastic if elastic else f
+    f = 0.0 if slack else f
+    bottomed = not (slack | elastic | crushing)
+    f_guard = f - k_stop * (-guard - c)
+    f = f_guard if c < -guard else f
     return f, delta, bottomed
 
 
