@@ -221,6 +221,59 @@ def test_batch_results_do_not_depend_on_threads_or_split():
         np.testing.assert_array_equal(full[name], serial[name])
 
 
+def _mixed_rows(model, theta=()):
+    """Rows that take every path of the step: lab and MML, a rigid payload, a nose-riding
+    rock (the limiter crushes), one that diverges, one that bottoms."""
+    rows = [penrisk.impact_row(_impact(LAB, WF34, v0=v), model, theta) for v in (3.0, 6.5, 9.6)]
+    rows += [penrisk.impact_row(_impact(MML, MARS_DEM, v0=v, dt=2e-5), model, theta)
+             for v in (40.0, 52.0, 60.0)]
+    rows.append(penrisk.impact_row(_impact(RIGID_LAB, WF34, v0=7.0), model, theta))
+    rows.append(penrisk.impact_row(dc.replace(_impact(LAB, WF34, v0=9.6), rock_diameter_m=0.1),
+                                   model, theta))
+    rows.append(penrisk.impact_row(_impact(dt=1e-2), model, theta))  # past the step check
+    weak = dc.replace(LAB, limiter=dc.replace(LAB.limiter, f_lim_N=300.0, stroke_m=2e-3))
+    rows.append(penrisk.impact_row(_impact(weak, WF34, v0=9.6), model, theta))
+    rows = np.array(rows)
+    # More rows than lanes, in an order that puts each kind beside every other.
+    return rows[np.random.default_rng(7).integers(0, len(rows), 3 * 16 + 5)]
+
+
+@pytest.mark.parametrize("effects", [(), ("depth_hardening", "nose_ogive", "added_mass")],
+                         ids=["baseline", "variant"])
+def test_lanes_give_run_one_results_to_the_last_bit(effects):
+    """``run_lanes`` (SIMD across impacts) and ``run_one`` (one impact) share the step, so
+    every output agrees exactly, whatever lane, neighbour or block an impact gets."""
+    model = penrisk.Model(effects)
+    theta = model.param_initial
+    rows = _mixed_rows(model, theta)
+    k = model.kernel
+    n = len(rows)
+    lanes = np.zeros((n, N_OUTPUTS))
+    k.run_serial(rows, 2.0, lanes)
+    one = np.zeros((n, N_OUTPUTS))  # every row traced: run_one
+    k.run_batch(rows, 2.0, np.arange(n), np.zeros((n, 1, N_TRACE)), 10**9, one,
+                np.zeros(n, dtype=np.int64))
+    parallel = np.zeros((n, N_OUTPUTS))
+    k.run_batch(rows, 2.0, np.full(n, -1), np.zeros((0, 1, N_TRACE)), 1, parallel,
+                np.zeros(0, dtype=np.int64))
+    perm = np.random.default_rng(1).permutation(n)
+    shuffled = np.zeros((n, N_OUTPUTS))
+    k.run_serial(rows[perm], 2.0, shuffled)
+    np.testing.assert_array_equal(lanes, one)
+    np.testing.assert_array_equal(lanes, parallel)
+    np.testing.assert_array_equal(lanes[perm], shuffled)
+    from penrisk.core.layout import O_BOTTOMED, O_CRUSH, O_TIMED_OUT
+    assert lanes[:, O_DIVERGED].any() and lanes[:, O_BOTTOMED].any()
+    assert (lanes[:, O_CRUSH] > 0).any()
+    short = np.zeros((n, N_OUTPUTS))  # t_max cut short: lanes end on the step count
+    k.run_serial(rows, 0.003, short)
+    one_short = np.zeros((n, N_OUTPUTS))
+    k.run_batch(rows, 0.003, np.arange(n), np.zeros((n, 1, N_TRACE)), 10**9, one_short,
+                np.zeros(n, dtype=np.int64))
+    np.testing.assert_array_equal(short, one_short)
+    assert short[:, O_TIMED_OUT].any()
+
+
 def test_batch_equals_single_impacts():
     v0 = [4.0, 9.6]
     out = penrisk.simulate_batch({"v0_mps": v0}, base=_impact())

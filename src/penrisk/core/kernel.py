@@ -1,8 +1,21 @@
 """The compiled impact kernel: fixed-step Bogacki-Shampine RK23 over a batch of impacts.
 
-``run_batch`` integrates every row of a parameter table in parallel (``prange``); each
-row is independent and uses only its own inputs, so results do not depend on the thread
-count or on how a batch is split.  Nothing from Python enters the step loop.
+``run_batch`` integrates every row of a parameter table in parallel (``prange`` over blocks
+of rows); each row is independent and uses only its own inputs, so results do not depend
+on the thread count or on how a batch is split.  Nothing from Python enters the step loop.
+
+Two drivers share one step (:func:`_step`), one set-up (:func:`_setup`) and one output
+writer (:func:`_write_outputs`), so they give the same numbers to the last bit:
+
+- :func:`run_lanes` advances ``LANES`` impacts together, one step of each per pass, with
+  the per-impact state in lane-major arrays.  The pass is a loop over lanes with no branch
+  that differs between lanes (the force laws are in select form, see
+  :mod:`penrisk.core.forces`), so LLVM compiles it to SIMD code over impacts; what is
+  sequential per impact (the Hermite peak in the turning step, the pulse histogram, an
+  impact ending and the next one taking its lane) runs in a scalar pass over the lanes
+  that flagged it.  One impact's RK23 step is a chain of dependent operations; lanes
+  give the CPU independent work to fill its vector units and pipelines with.
+- :func:`run_one` integrates one impact and can record its time series (traces).
 
 This file is also the *template* of every model variant: :mod:`penrisk.effects.registry`
 copies it with the hook block below replaced by the chosen effects, and compiles that copy
@@ -14,9 +27,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import prange
+from numba import config as _numba_config, prange
 
-from penrisk.core.jit import jit
+from penrisk.core.jit import jit, lane_inline
 
 from penrisk.core.forces import (
     bearing_stiffnesses,
@@ -44,12 +57,35 @@ from penrisk.effects.neglect import (
     bearing_factor,
     drag_factor,
     extra_force,
+    row_values,
+    theta_values,
 )
 # <<< effect hooks
 
 _PULSE_BINS = 64
+# run_batch cuts a batch into 8 blocks per thread, so that the threads finish together.  The
+# thread count is numba's maximum, read when the kernel compiles (get_num_threads() would
+# keep run_batch out of the disk cache); it only shapes the blocks, never a result.
+_BLOCKS = 8 * _numba_config.NUMBA_NUM_THREADS
 # A state this far beyond anything physical is a numerical blow-up, not an impact.
 _RUNAWAY_FACTOR = 100.0
+
+LANES = 16
+"""Impacts advanced together by :func:`run_lanes`.  16 lanes are four AVX2 vectors of
+float64: fewer and LLVM's cost model judges the short loop not worth vectorising (it did
+not at 8), more and the lanes left idle at the end of a block cost more."""
+
+# Lane-major slots: value ``k`` of lane ``j`` is ``S[k * LANES + j]`` (state) or
+# ``C[k * LANES + j]`` (per-impact constants).  Constant offsets from one base pointer
+# let LLVM prove that the lanes do not overlap without runtime checks.
+(S_Z, S_V, S_Y, S_U, S_A1, S_B1, S_P1, S_Q1, S_ZMAX, S_CMAX, S_WSOIL, S_WLL, S_ERR, S_N,
+ S_DEPTH, S_PPEAK, S_NPEAK, S_BOTT, S_DELTA, S_SPREV, S_SMID, S_ZOLD, S_VOLD, S_TURN,
+ S_PULSE, S_STOP, S_DIVERGED, S_EVENT) = range(28)
+N_STATE = 28
+(C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_MTOT, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
+ C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
+ C_RUNAWAY, C_VPRIM0, C_VPL0) = range(23)
+N_CONST = 23
 
 
 @jit
@@ -78,13 +114,19 @@ def rock_collision(v0, rigid, m_prim, m_pl, radius, rock_d, rock_m, bluntness):
     return v_after, m_prim, radius, 1.0
 
 
-@jit
-def _soil(z, v, z_max, row, theta, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length):
-    """Soil force components ``(F_ms, F_dd, F_fr, F_eff)`` [N] on the primary."""
-    # Contact from the impact instant: at z = 0 while moving down, so drag starts at once.
-    if z < 0.0 or (z == 0.0 and v <= 0.0):
-        return 0.0, 0.0, 0.0, 0.0
+@jit(inline=lane_inline)
+def _soil(z, v, z_max, table, at, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length):
+    """Soil force components ``(F_ms, F_dd, F_fr, F_eff)`` [N] on the primary.
+
+    The effect hooks read the impact's inputs as tuples of floats, column ``k`` from
+    ``table[i * a + k * b]`` with ``at = (i, a, b)``: one row (``(0, 0, 1)``) for
+    :func:`run_one`, the lane-major copy (``(j, 1, LANES)``) for :func:`run_lanes`, where
+    the constant stride keeps the loads vectorisable; an array view per lane would put
+    reference counting (calls) into the lane loop and stop its vectorisation.
+    """
     if BEARING_VARIES:
+        row = row_values(table, at)
+        theta = theta_values(table, at)
         k_load = series_stiffness(f_ms0 * bearing_factor(z, v, row, theta), k_s)
         k_env = series_stiffness(f_ms0 * bearing_factor(z_max, v, row, theta), k_s)
     else:
@@ -93,34 +135,142 @@ def _soil(z, v, z_max, row, theta, drag_b, f_ms0, k_s, k_ser0, fric_c, body_leng
     f_ms = bearing_force(z, z_max, k_load, k_env, k_s)
     f_dd = drag_force(v, drag_b)
     if DRAG_VARIES:
-        f_dd *= drag_factor(z, v, row, theta)
+        f_dd *= drag_factor(z, v, row_values(table, at), theta_values(table, at))
     f_fr = friction_force(z, v, fric_c, body_length)
-    f_eff = extra_force(z, v, z_max, row, theta) if HAS_EXTRA_FORCE else 0.0
-    return f_ms, f_dd, f_fr, f_eff
+    if HAS_EXTRA_FORCE:
+        f_eff = extra_force(z, v, z_max, row_values(table, at), theta_values(table, at))
+    else:
+        f_eff = 0.0
+    # Contact from the impact instant: at z = 0 while moving down, so drag starts at once.
+    contact = not ((z < 0.0) | ((z == 0.0) & (v <= 0.0)))
+    return ((f_ms if contact else 0.0), (f_dd if contact else 0.0),
+            (f_fr if contact else 0.0), (f_eff if contact else 0.0))
 
 
-@jit
-def _derivs(z, v, y, u, z_max_hist, c_max_hist, row, theta, rigid, m_prim, m_pl, m_tot, g,
+@jit(inline=lane_inline)
+def _derivs(z, v, y, u, z_max_hist, c_max_hist, table, at, rigid, m_prim, m_pl, m_tot, g,
             drag_b, f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop,
             guard):
     """Accelerations and forces at one stage; history enters as ``max(hist, stage)``."""
     z_max = z if z > z_max_hist else z_max_hist
-    f_ms, f_dd, f_fr, f_eff = _soil(z, v, z_max, row, theta, drag_b, f_ms0, k_s, k_ser0,
+    f_ms, f_dd, f_fr, f_eff = _soil(z, v, z_max, table, at, drag_b, f_ms0, k_s, k_ser0,
                                     fric_c, body_length)
     f_soil = f_ms + f_dd + f_fr + f_eff
-    if rigid:
-        # One body: the payload rides with the primary; F_LL is the internal force that
-        # carries it, so F_LL / m_pl is what a payload accelerometer reads.
-        a = g - f_soil / m_tot
-        f_ll = m_pl * f_soil / m_tot
-        delta = 0.0
-        bottomed = False
-        return a, a, f_ms, f_dd, f_fr, f_eff, f_ll, delta, bottomed
-    c = y - z
-    f_ll, delta, bottomed = limiter_force(c, c_max_hist, k_ll, f_lim, stroke, k_stop, guard)
+    # One body: the payload rides with the primary; F_LL is the internal force that
+    # carries it, so F_LL / m_pl is what a payload accelerometer reads.
+    a_rigid = g - f_soil / m_tot
+    f_ll_rigid = m_pl * f_soil / m_tot
+    f_ll, delta, bottomed = limiter_force(y - z, c_max_hist, k_ll, f_lim, stroke, k_stop,
+                                          guard)
     a_prim = g + (f_ll - f_soil) / m_prim
     a_pl = g - f_ll / m_pl
-    return a_prim, a_pl, f_ms, f_dd, f_fr, f_eff, f_ll, delta, bottomed
+    return ((a_rigid if rigid else a_prim), (a_rigid if rigid else a_pl), f_ms, f_dd, f_fr,
+            f_eff, (f_ll_rigid if rigid else f_ll), (0.0 if rigid else delta),
+            (False if rigid else bottomed))
+
+
+@jit(inline=lane_inline)
+def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, m_prim, m_pl,
+          m_tot, g, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke,
+          k_stop, guard):
+    """One Bogacki-Shampine 3(2) step, FSAL: ``(a1, b1)`` are the derivatives at its start
+    and ``(p1, q1)`` the soil and limiter powers there [W].
+
+    Returns the new state ``(z, v, y, u)``, the derivatives and powers at its end, the
+    step's soil and limiter work [J], its embedded depth error [m], and the forces at its
+    end ``(F_ms, F_dd, F_fr, F_eff, F_LL, delta, bottomed)``.
+    """
+    z2 = z + 0.5 * h * v
+    v2 = v + 0.5 * h * a1
+    y2 = y + 0.5 * h * u
+    u2 = u + 0.5 * h * b1
+    a2, b2, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
+        z2, v2, y2, u2, z_max, c_max, table, at, rigid, m_prim, m_pl, m_tot, g, drag_b,
+        f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
+    p2 = (fms + fdd + ffr + feff) * v2
+    q2 = fll * (u2 - v2)
+    z3 = z + 0.75 * h * v2
+    v3 = v + 0.75 * h * a2
+    y3 = y + 0.75 * h * u2
+    u3 = u + 0.75 * h * b2
+    a3, b3, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
+        z3, v3, y3, u3, z_max, c_max, table, at, rigid, m_prim, m_pl, m_tot, g, drag_b,
+        f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
+    p3 = (fms + fdd + ffr + feff) * v3
+    q3 = fll * (u3 - v3)
+    zn = z + h * (2.0 / 9.0 * v + 1.0 / 3.0 * v2 + 4.0 / 9.0 * v3)
+    vn = v + h * (2.0 / 9.0 * a1 + 1.0 / 3.0 * a2 + 4.0 / 9.0 * a3)
+    yn = y + h * (2.0 / 9.0 * u + 1.0 / 3.0 * u2 + 4.0 / 9.0 * u3)
+    un = u + h * (2.0 / 9.0 * b1 + 1.0 / 3.0 * b2 + 4.0 / 9.0 * b3)
+    w_soil = h * (2.0 / 9.0 * p1 + 1.0 / 3.0 * p2 + 4.0 / 9.0 * p3)
+    w_ll = h * (2.0 / 9.0 * q1 + 1.0 / 3.0 * q2 + 4.0 / 9.0 * q3)
+    a4, b4, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
+        zn, vn, yn, un, z_max, c_max, table, at, rigid, m_prim, m_pl, m_tot, g, drag_b,
+        f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
+    # Embedded 2nd-order solution minus the 3rd-order one, depth component.
+    err = abs(h * (-5.0 / 72.0 * v + 1.0 / 12.0 * v2 + 1.0 / 9.0 * v3 - 1.0 / 8.0 * vn))
+    p4 = (fms + fdd + ffr + feff) * vn
+    q4 = fll * (un - vn)
+    return (zn, vn, yn, un, a4, b4, p4, q4, w_soil, w_ll, err, fms, fdd, ffr, feff, fll,
+            delta, bott)
+
+
+@jit
+def _setup(rows, i, t_max):
+    """Per-impact constants of row ``i``, after the rock collision and any added mass.
+
+    Returns ``(h, g, rigid, m_prim, m_pl, m_tot, drag_b, f_ms0, k_s, k_ser0, fric_c,
+    body_length, k_ll, f_lim, stroke, k_stop, guard, v_prim0, v_pl0, n_max, runaway)``.
+    """
+    row = rows[i]
+    h = row[DT]
+    v0 = row[V0]
+    g = row[GRAV]
+    rigid = row[HAS_LL] == 0.0
+    m_prim = row[M_PRIM]
+    m_pl = row[M_PL]
+    radius = 0.5 * row[DIAM]
+    v_prim0, m_prim, bearing_radius, face = rock_collision(
+        v0, rigid, m_prim, m_pl, radius, row[ROCK_D], row[ROCK_M], row[ROCK_BLUNT])
+    if HAS_ADDED_MASS:
+        # Soil swept up by the nose at impact joins the primary: momentum is kept.
+        m_soil = added_mass(row_values(row, (0, 0, 1)), theta_values(row, (0, 0, 1)))
+        m_struck = m_prim + m_pl if rigid else m_prim
+        v_prim0 = v_prim0 * m_struck / (m_struck + m_soil)
+        m_prim += m_soil
+    v_pl0 = v_prim0 if rigid else v0
+    area = math.pi * bearing_radius * bearing_radius
+    rho = row[RHO]
+    drag_b = face * row[CD] * rho * area
+    f_ms0, k_s, k_ser0 = bearing_stiffnesses(face * row[CMS], rho, g, area, row[E_SOIL],
+                                             row[NU], bearing_radius)
+    fric_c = row[MU] * row[K0] * rho * g * math.pi * row[DIAM]
+    n_max = int(math.ceil(t_max / h))
+    runaway = _RUNAWAY_FACTOR * (v0 + 1.0)
+    return (h, g, rigid, m_prim, m_pl, m_prim + m_pl, drag_b, f_ms0, k_s, k_ser0, fric_c,
+            row[L_BODY], row[K_LL], row[F_LIM], row[STROKE], row[K_STOP], row[GUARD],
+            v_prim0, v_pl0, n_max, runaway)
+
+
+@jit
+def _pulse_top(payload_peak):
+    top = 1.0
+    while payload_peak > top:
+        top *= 2.0
+    return top
+
+
+@jit
+def _pulse_add(pulse, top, s_mid, h):
+    """Add ``h`` at level ``s_mid`` to the level histogram ``pulse``; returns its new top."""
+    while s_mid >= top:
+        _pulse_merge(pulse)
+        top *= 2.0
+    k = int(s_mid / top * _PULSE_BINS)
+    if k >= _PULSE_BINS:
+        k = _PULSE_BINS - 1
+    pulse[k] += h
+    return top
 
 
 @jit
@@ -153,43 +303,58 @@ def _pulse_width(hist, top, peak):
 
 
 @jit
-def run_one(row, t_max, out, trace, trace_stride):
-    """Integrate one impact; write its ``OUTPUTS`` row into ``out``.
+def _write_outputs(out, diverged, stopped, n, h, depth, payload_peak, nose_peak, delta,
+                   bottomed, pulse_s, rigid, m_prim, m_pl, g, v_prim0, v_pl0, z, v, y, u,
+                   w_soil, w_ll, body_length, max_err):
+    """One ``OUTPUTS`` row from an impact's final state and running results."""
+    if diverged:
+        for k in range(N_OUTPUTS):
+            out[k] = np.nan
+        out[O_DIVERGED] = 1.0
+        out[O_BOTTOMED] = 0.0
+        out[O_TIMED_OUT] = 0.0
+        out[O_T_STOP] = n * h
+        out[O_NSTEPS] = n
+        return
+    # The balance starts after the rock collision, whose inelastic loss is not soil work.
+    if rigid:
+        m_tot = m_prim + m_pl
+        ke0 = 0.5 * m_tot * v_prim0 * v_prim0
+        ke = 0.5 * m_tot * v * v
+        w_grav = m_tot * g * z
+    else:
+        ke0 = 0.5 * (m_prim * v_prim0 * v_prim0 + m_pl * v_pl0 * v_pl0)
+        ke = 0.5 * (m_prim * v * v + m_pl * u * u)
+        w_grav = g * (m_prim * z + m_pl * y)
+    e_in = ke0 + w_grav
+    out[O_DEPTH] = depth
+    out[O_PAYLOAD_G] = payload_peak
+    out[O_NOSE_G] = nose_peak
+    out[O_CRUSH] = delta
+    out[O_BOTTOMED] = 1.0 if bottomed else 0.0
+    out[O_TIMED_OUT] = 0.0 if stopped else 1.0
+    out[O_T_STOP] = n * h
+    out[O_EXPOSED] = body_length - depth
+    out[O_PULSE] = pulse_s
+    out[O_DIVERGED] = 0.0
+    out[O_ENERGY] = (e_in - w_soil - w_ll - ke) / e_in
+    out[O_NSTEPS] = n
+    out[O_STEP_ERR] = max_err
+
+
+@jit
+def run_one(rows, i, t_max, out, trace, trace_stride):
+    """Integrate the impact of row ``i`` of ``rows``; write its ``OUTPUTS`` row into ``out``.
 
     ``trace`` is a ``(n_records, N_TRACE)`` array filled every ``trace_stride`` steps (pass a
     ``(0, N_TRACE)`` array for none).  Returns the number of trace records written.
     """
-    theta = row[N_INPUTS:]
-    h = row[DT]
-    v0 = row[V0]
-    g = row[GRAV]
-    rigid = row[HAS_LL] == 0.0
-    m_prim = row[M_PRIM]
-    m_pl = row[M_PL]
-    radius = 0.5 * row[DIAM]
-    v_prim0, m_prim, bearing_radius, face = rock_collision(
-        v0, rigid, m_prim, m_pl, radius, row[ROCK_D], row[ROCK_M], row[ROCK_BLUNT])
-    if HAS_ADDED_MASS:
-        # Soil swept up by the nose at impact joins the primary: momentum is kept.
-        m_soil = added_mass(row, theta)
-        m_struck = m_prim + m_pl if rigid else m_prim
-        v_prim0 = v_prim0 * m_struck / (m_struck + m_soil)
-        m_prim += m_soil
-    v_pl0 = v_prim0 if rigid else v0
-    m_tot = m_prim + m_pl
-    area = math.pi * bearing_radius * bearing_radius
-    rho = row[RHO]
-    drag_b = face * row[CD] * rho * area
-    f_ms0, k_s, k_ser0 = bearing_stiffnesses(face * row[CMS], rho, g, area, row[E_SOIL],
-                                             row[NU], bearing_radius)
-    fric_c = row[MU] * row[K0] * rho * g * math.pi * row[DIAM]
-    body_length = row[L_BODY]
-    k_ll = row[K_LL]
-    f_lim = row[F_LIM]
-    stroke = row[STROKE]
-    k_stop = row[K_STOP]
-    guard = row[GUARD]
+    (h, g, rigid, m_prim, m_pl, m_tot, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length,
+     k_ll, f_lim, stroke, k_stop, guard, v_prim0, v_pl0, n_max, runaway) = _setup(rows, i, t_max)
     inv_pl_g0 = 1.0 / (m_pl * G0)
+    inv_prim_g0 = 1.0 / (m_prim * G0)  # the nose sensor rides on the primary (and its rock)
+    row = rows[i]
+    at = (0, 0, 1)
 
     z = 0.0
     v = v_prim0
@@ -199,12 +364,9 @@ def run_one(row, t_max, out, trace, trace_stride):
     c_max = 0.0
     w_soil = 0.0  # int F_soil v dt, integrated with the same stages
     w_ll = 0.0    # int F_LL (u - v) dt
-    n_max = int(math.ceil(t_max / h))
-    runaway = _RUNAWAY_FACTOR * (v0 + 1.0)
-    inv_prim_g0 = 1.0 / (m_prim * G0)  # the nose sensor rides on the primary (and its rock)
 
     a1, b1, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
-        z, v, y, u, z_max, c_max, row, theta, rigid, m_prim, m_pl, m_tot, g, drag_b, f_ms0,
+        z, v, y, u, z_max, c_max, row, at, rigid, m_prim, m_pl, m_tot, g, drag_b, f_ms0,
         k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
     fsoil = fms + fdd + ffr + feff
     p1 = fsoil * v
@@ -218,9 +380,7 @@ def run_one(row, t_max, out, trace, trace_stride):
     max_err = 0.0
     s_prev = payload_peak
     pulse = np.zeros(_PULSE_BINS)
-    pulse_top = 1.0
-    while payload_peak > pulse_top:
-        pulse_top *= 2.0
+    pulse_top = _pulse_top(payload_peak)
 
     n_rec = 0
     n_trace = trace.shape[0]
@@ -231,36 +391,12 @@ def run_one(row, t_max, out, trace, trace_stride):
     n = 0
     stopped = False
     while n < n_max:
-        # Bogacki-Shampine 3(2), FSAL: (a1, b1) are the derivatives at the step's start.
-        z2 = z + 0.5 * h * v
-        v2 = v + 0.5 * h * a1
-        y2 = y + 0.5 * h * u
-        u2 = u + 0.5 * h * b1
-        a2, b2, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
-            z2, v2, y2, u2, z_max, c_max, row, theta, rigid, m_prim, m_pl, m_tot, g, drag_b,
-            f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
-        p2 = (fms + fdd + ffr + feff) * v2
-        q2 = fll * (u2 - v2)
-        z3 = z + 0.75 * h * v2
-        v3 = v + 0.75 * h * a2
-        y3 = y + 0.75 * h * u2
-        u3 = u + 0.75 * h * b2
-        a3, b3, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
-            z3, v3, y3, u3, z_max, c_max, row, theta, rigid, m_prim, m_pl, m_tot, g, drag_b,
-            f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
-        p3 = (fms + fdd + ffr + feff) * v3
-        q3 = fll * (u3 - v3)
-        zn = z + h * (2.0 / 9.0 * v + 1.0 / 3.0 * v2 + 4.0 / 9.0 * v3)
-        vn = v + h * (2.0 / 9.0 * a1 + 1.0 / 3.0 * a2 + 4.0 / 9.0 * a3)
-        yn = y + h * (2.0 / 9.0 * u + 1.0 / 3.0 * u2 + 4.0 / 9.0 * u3)
-        un = u + h * (2.0 / 9.0 * b1 + 1.0 / 3.0 * b2 + 4.0 / 9.0 * b3)
-        w_soil += h * (2.0 / 9.0 * p1 + 1.0 / 3.0 * p2 + 4.0 / 9.0 * p3)
-        w_ll += h * (2.0 / 9.0 * q1 + 1.0 / 3.0 * q2 + 4.0 / 9.0 * q3)
-        a4, b4, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
-            zn, vn, yn, un, z_max, c_max, row, theta, rigid, m_prim, m_pl, m_tot, g, drag_b,
-            f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
-        # Embedded 2nd-order solution minus the 3rd-order one, depth component.
-        err = abs(h * (-5.0 / 72.0 * v + 1.0 / 12.0 * v2 + 1.0 / 9.0 * v3 - 1.0 / 8.0 * vn))
+        (zn, vn, yn, un, a1, b1, p1, q1, dw_soil, dw_ll, err, fms, fdd, ffr, feff, fll,
+         delta, bott) = _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, row, at, rigid,
+                              m_prim, m_pl, m_tot, g, drag_b, f_ms0, k_s, k_ser0, fric_c,
+                              body_length, k_ll, f_lim, stroke, k_stop, guard)
+        w_soil += dw_soil
+        w_ll += dw_ll
         if err > max_err:
             max_err = err
         n += 1
@@ -288,12 +424,8 @@ def run_one(row, t_max, out, trace, trace_stride):
         v = vn
         y = yn
         u = un
-        a1 = a4
-        b1 = b4
-        fsoil = fms + fdd + ffr + feff
-        p1 = fsoil * v
-        q1 = fll * (u - v)
 
+        fsoil = fms + fdd + ffr + feff
         s_pl = fll * inv_pl_g0
         s_nose = (fsoil - fll) * inv_prim_g0
         if s_pl > payload_peak:
@@ -306,13 +438,7 @@ def run_one(row, t_max, out, trace, trace_stride):
         s_mid = 0.5 * (s_prev + s_pl)
         s_prev = s_pl
         if s_mid >= 0.5 * payload_peak and s_mid > 0.0:
-            while s_mid >= pulse_top:
-                _pulse_merge(pulse)
-                pulse_top *= 2.0
-            k = int(s_mid / pulse_top * _PULSE_BINS)
-            if k >= _PULSE_BINS:
-                k = _PULSE_BINS - 1
-            pulse[k] += h
+            pulse_top = _pulse_add(pulse, pulse_top, s_mid, h)
 
         if n_trace > 0 and n % trace_stride == 0 and n_rec < n_trace:
             _record(trace, n_rec, n * h, z, v, y, u, fms, fdd, ffr, feff, fll, s_pl, s_nose)
@@ -327,39 +453,9 @@ def run_one(row, t_max, out, trace, trace_stride):
                 fll * inv_pl_g0, (fms + fdd + ffr + feff - fll) * inv_prim_g0)
         n_rec += 1
 
-    if diverged:
-        for k in range(N_OUTPUTS):
-            out[k] = np.nan
-        out[O_DIVERGED] = 1.0
-        out[O_BOTTOMED] = 0.0
-        out[O_TIMED_OUT] = 0.0
-        out[O_T_STOP] = n * h
-        out[O_NSTEPS] = n
-        return n_rec
-
-    # The balance starts after the rock collision, whose inelastic loss is not soil work.
-    if rigid:
-        ke0 = 0.5 * m_tot * v_prim0 * v_prim0
-        ke = 0.5 * m_tot * v * v
-        w_grav = m_tot * g * z
-    else:
-        ke0 = 0.5 * (m_prim * v_prim0 * v_prim0 + m_pl * v_pl0 * v_pl0)
-        ke = 0.5 * (m_prim * v * v + m_pl * u * u)
-        w_grav = g * (m_prim * z + m_pl * y)
-    e_in = ke0 + w_grav
-    out[O_DEPTH] = depth
-    out[O_PAYLOAD_G] = payload_peak
-    out[O_NOSE_G] = nose_peak
-    out[O_CRUSH] = delta
-    out[O_BOTTOMED] = 1.0 if bottomed else 0.0
-    out[O_TIMED_OUT] = 0.0 if stopped else 1.0
-    out[O_T_STOP] = n * h
-    out[O_EXPOSED] = body_length - depth
-    out[O_PULSE] = _pulse_width(pulse, pulse_top, payload_peak)
-    out[O_DIVERGED] = 0.0
-    out[O_ENERGY] = (e_in - w_soil - w_ll - ke) / e_in
-    out[O_NSTEPS] = n
-    out[O_STEP_ERR] = max_err
+    _write_outputs(out, diverged, stopped, n, h, depth, payload_peak, nose_peak, delta,
+                   bottomed, _pulse_width(pulse, pulse_top, payload_peak), rigid, m_prim,
+                   m_pl, g, v_prim0, v_pl0, z, v, y, u, w_soil, w_ll, body_length, max_err)
     return n_rec
 
 
@@ -379,26 +475,240 @@ def _record(trace, k, t, z, v, y, u, fms, fdd, ffr, feff, fll, s_pl, s_nose):
     trace[k, 11] = s_nose
 
 
+# ---------------------------------------------------------------- lanes
+
+@jit
+def _lane_load(rows, i, j, t_max, S, C, R, pulse, pulse_top):
+    """Put the impact of row ``i`` into lane ``j``: its constants, its initial state, and
+    its inputs into the lane-major copy ``R`` that effect hooks read."""
+    W = LANES
+    for k in range(rows.shape[1]):
+        R[k * W + j] = rows[i, k]
+    (h, g, rigid, m_prim, m_pl, m_tot, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length,
+     k_ll, f_lim, stroke, k_stop, guard, v_prim0, v_pl0, n_max, runaway) = _setup(rows, i, t_max)
+    inv_pl_g0 = 1.0 / (m_pl * G0)
+    inv_prim_g0 = 1.0 / (m_prim * G0)
+    C[C_H * W + j] = h
+    C[C_G * W + j] = g
+    C[C_RIGID * W + j] = 1.0 if rigid else 0.0
+    C[C_MPRIM * W + j] = m_prim
+    C[C_MPL * W + j] = m_pl
+    C[C_MTOT * W + j] = m_tot
+    C[C_DRAG * W + j] = drag_b
+    C[C_FMS0 * W + j] = f_ms0
+    C[C_KS * W + j] = k_s
+    C[C_KSER0 * W + j] = k_ser0
+    C[C_FRIC * W + j] = fric_c
+    C[C_LBODY * W + j] = body_length
+    C[C_KLL * W + j] = k_ll
+    C[C_FLIM * W + j] = f_lim
+    C[C_STROKE * W + j] = stroke
+    C[C_KSTOP * W + j] = k_stop
+    C[C_GUARD * W + j] = guard
+    C[C_INV_PL * W + j] = inv_pl_g0
+    C[C_INV_PRIM * W + j] = inv_prim_g0
+    C[C_NMAX * W + j] = n_max
+    C[C_RUNAWAY * W + j] = runaway
+    C[C_VPRIM0 * W + j] = v_prim0
+    C[C_VPL0 * W + j] = v_pl0
+    a1, b1, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
+        0.0, v_prim0, 0.0, v_pl0, 0.0, 0.0, R, (j, 1, W), rigid, m_prim, m_pl, m_tot, g, drag_b,
+        f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
+    fsoil = fms + fdd + ffr + feff
+    for k in range(N_STATE):
+        S[k * W + j] = 0.0
+    S[S_V * W + j] = v_prim0
+    S[S_U * W + j] = v_pl0
+    S[S_A1 * W + j] = a1
+    S[S_B1 * W + j] = b1
+    S[S_P1 * W + j] = fsoil * v_prim0
+    S[S_Q1 * W + j] = fll * (v_pl0 - v_prim0)
+    S[S_PPEAK * W + j] = fll * inv_pl_g0
+    S[S_NPEAK * W + j] = (fsoil - fll) * inv_prim_g0
+    S[S_SPREV * W + j] = fll * inv_pl_g0
+    S[S_DELTA * W + j] = delta  # run_one's delta before the first step, as in run_one
+    for k in range(_PULSE_BINS):
+        pulse[j, k] = 0.0
+    pulse_top[j] = _pulse_top(fll * inv_pl_g0)
+
+
+@jit
+def _lane_idle(j, S, C):
+    """Lane ``j`` holds no impact: a state that stays put and flags nothing."""
+    W = LANES
+    for k in range(N_STATE):
+        S[k * W + j] = 0.0
+    for k in range(N_CONST):
+        C[k * W + j] = 1.0
+    C[C_H * W + j] = 0.0
+    C[C_NMAX * W + j] = np.inf
+    C[C_RUNAWAY * W + j] = np.inf
+
+
+@jit
+def _lanes_advance(S, C, R):
+    """One step of every lane.  No branch here may differ between lanes (see module doc)."""
+    W = LANES
+    for j in range(W):
+        h = C[C_H * W + j]
+        z = S[S_Z * W + j]
+        v = S[S_V * W + j]
+        y = S[S_Y * W + j]
+        u = S[S_U * W + j]
+        z_max = S[S_ZMAX * W + j]
+        c_max = S[S_CMAX * W + j]
+        rigid = C[C_RIGID * W + j] != 0.0
+        (zn, vn, yn, un, a4, b4, p4, q4, dw_soil, dw_ll, err, fms, fdd, ffr, feff, fll,
+         delta, bott) = _step(
+            z, v, y, u, S[S_A1 * W + j], S[S_B1 * W + j], S[S_P1 * W + j], S[S_Q1 * W + j],
+            z_max, c_max, h, R, (j, 1, W), rigid, C[C_MPRIM * W + j],
+            C[C_MPL * W + j], C[C_MTOT * W + j], C[C_G * W + j], C[C_DRAG * W + j],
+            C[C_FMS0 * W + j], C[C_KS * W + j], C[C_KSER0 * W + j], C[C_FRIC * W + j],
+            C[C_LBODY * W + j], C[C_KLL * W + j], C[C_FLIM * W + j], C[C_STROKE * W + j],
+            C[C_KSTOP * W + j], C[C_GUARD * W + j])
+        S[S_WSOIL * W + j] += dw_soil
+        S[S_WLL * W + j] += dw_ll
+        e_max = S[S_ERR * W + j]
+        S[S_ERR * W + j] = err if err > e_max else e_max
+        n = S[S_N * W + j] + 1.0
+        S[S_N * W + j] = n
+        runaway = C[C_RUNAWAY * W + j]
+        diverged = not ((abs(zn) < runaway) & (abs(vn) < runaway) & (abs(yn) < runaway)
+                        & (abs(un) < runaway))
+        turn = (v > 0.0) & (vn <= 0.0)
+        depth = S[S_DEPTH * W + j]
+        S[S_DEPTH * W + j] = zn if ((not turn) & (zn > depth)) else depth
+        S[S_ZOLD * W + j] = z
+        S[S_VOLD * W + j] = v
+        S[S_ZMAX * W + j] = zn if zn > z_max else z_max
+        cn = yn - zn
+        S[S_CMAX * W + j] = cn if cn > c_max else c_max
+        S[S_Z * W + j] = zn
+        S[S_V * W + j] = vn
+        S[S_Y * W + j] = yn
+        S[S_U * W + j] = un
+        S[S_A1 * W + j] = a4
+        S[S_B1 * W + j] = b4
+        S[S_P1 * W + j] = p4
+        S[S_Q1 * W + j] = q4
+        S[S_DELTA * W + j] = delta
+        fsoil = fms + fdd + ffr + feff
+        s_pl = fll * C[C_INV_PL * W + j]
+        s_nose = (fsoil - fll) * C[C_INV_PRIM * W + j]
+        peak = S[S_PPEAK * W + j]
+        peak = s_pl if s_pl > peak else peak
+        S[S_PPEAK * W + j] = peak
+        nose = S[S_NPEAK * W + j]
+        S[S_NPEAK * W + j] = s_nose if s_nose > nose else nose
+        S[S_BOTT * W + j] = 1.0 if bott else S[S_BOTT * W + j]
+        s_mid = 0.5 * (S[S_SPREV * W + j] + s_pl)
+        S[S_SPREV * W + j] = s_pl
+        S[S_SMID * W + j] = s_mid
+        pulse_on = (s_mid >= 0.5 * peak) & (s_mid > 0.0)
+        stopped = (vn <= 0.0) & (un <= 0.0)
+        timed_out = n >= C[C_NMAX * W + j]
+        S[S_TURN * W + j] = 1.0 if turn else 0.0
+        S[S_PULSE * W + j] = 1.0 if pulse_on else 0.0
+        S[S_STOP * W + j] = 1.0 if stopped else 0.0
+        S[S_DIVERGED * W + j] = 1.0 if diverged else 0.0
+        S[S_EVENT * W + j] = 1.0 if (diverged | turn | pulse_on | stopped | timed_out) else 0.0
+
+
+@jit
+def _lane_finish(out, S, C, j, pulse, top):
+    W = LANES
+    _write_outputs(
+        out, S[S_DIVERGED * W + j] != 0.0, S[S_STOP * W + j] != 0.0, S[S_N * W + j],
+        C[C_H * W + j], S[S_DEPTH * W + j], S[S_PPEAK * W + j], S[S_NPEAK * W + j],
+        S[S_DELTA * W + j], S[S_BOTT * W + j] != 0.0,
+        _pulse_width(pulse, top, S[S_PPEAK * W + j]), C[C_RIGID * W + j] != 0.0,
+        C[C_MPRIM * W + j], C[C_MPL * W + j], C[C_G * W + j], C[C_VPRIM0 * W + j],
+        C[C_VPL0 * W + j], S[S_Z * W + j], S[S_V * W + j], S[S_Y * W + j], S[S_U * W + j],
+        S[S_WSOIL * W + j], S[S_WLL * W + j], C[C_LBODY * W + j], S[S_ERR * W + j])
+
+
+@jit
+def run_lanes(rows, index, t_max, out):
+    """Integrate rows ``index[k]`` of ``rows``, ``LANES`` impacts at a time, into ``out``.
+
+    Each lane takes the next impact of ``index`` as soon as its own ends, so no lane waits
+    for a slow neighbour; only the last ``LANES - 1`` impacts run beside idle lanes.
+    Outputs equal :func:`run_one`'s to the last bit (the same functions in the same order).
+    """
+    W = LANES
+    n = index.shape[0]
+    S = np.zeros(N_STATE * W)
+    C = np.ones(N_CONST * W)
+    pulse = np.zeros((W, _PULSE_BINS))
+    pulse_top = np.ones(W)
+    R = np.zeros(rows.shape[1] * W)
+    lane_k = np.full(W, -1, dtype=np.int64)
+    taken = 0
+    active = 0
+    for j in range(W):
+        if taken < n:
+            lane_k[j] = taken
+            _lane_load(rows, index[taken], j, t_max, S, C, R, pulse, pulse_top)
+            taken += 1
+            active += 1
+        else:
+            _lane_idle(j, S, C)
+    while active > 0:
+        _lanes_advance(S, C, R)
+        for j in range(W):
+            if S[S_EVENT * W + j] == 0.0 or lane_k[j] < 0:
+                continue
+            if S[S_DIVERGED * W + j] == 0.0:
+                if S[S_TURN * W + j] != 0.0:
+                    zp = hermite_peak(S[S_ZOLD * W + j], S[S_VOLD * W + j], S[S_Z * W + j],
+                                      S[S_V * W + j], C[C_H * W + j])
+                    if zp > S[S_DEPTH * W + j]:
+                        S[S_DEPTH * W + j] = zp
+                if S[S_PULSE * W + j] != 0.0:
+                    pulse_top[j] = _pulse_add(pulse[j], pulse_top[j], S[S_SMID * W + j],
+                                              C[C_H * W + j])
+                if S[S_STOP * W + j] == 0.0 and S[S_N * W + j] < C[C_NMAX * W + j]:
+                    continue
+            i = index[lane_k[j]]
+            _lane_finish(out[i], S, C, j, pulse[j], pulse_top[j])
+            if taken < n:
+                lane_k[j] = taken
+                _lane_load(rows, index[taken], j, t_max, S, C, R, pulse, pulse_top)
+                taken += 1
+            else:
+                lane_k[j] = -1
+                _lane_idle(j, S, C)
+                active -= 1
+
+
 @jit(parallel=True)
 def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
     """Integrate every row of ``rows`` (``(n, N_INPUTS + n_theta)``) in parallel.
 
     ``trace_slot[i]`` is the index into ``traces`` (``(n_slots, n_records, N_TRACE)``) for
     the rows whose time series are wanted and -1 for the others; ``trace_len[slot]``
-    receives the number of records written.  ``out`` is ``(n, N_OUTPUTS)``.
+    receives the number of records written.  ``out`` is ``(n, N_OUTPUTS)``.  Rows without
+    a trace go to :func:`run_lanes` in blocks, several per thread so that the threads
+    finish together; traced rows go to :func:`run_one`.
     """
-    empty = np.zeros((0, N_TRACE))
-    for i in prange(rows.shape[0]):
+    n = rows.shape[0]
+    traced = np.flatnonzero(trace_slot >= 0)
+    plain = np.flatnonzero(trace_slot < 0)
+    for k in prange(traced.shape[0]):
+        i = traced[k]
         slot = trace_slot[i]
-        if slot >= 0:
-            trace_len[slot] = run_one(rows[i], t_max, out[i], traces[slot], trace_stride)
-        else:
-            run_one(rows[i], t_max, out[i], empty, trace_stride)
+        trace_len[slot] = run_one(rows, i, t_max, out[i], traces[slot], trace_stride)
+    m = plain.shape[0]
+    if m == 0:
+        return
+    block = (m + _BLOCKS - 1) // _BLOCKS
+    block = max(4 * LANES, min(block, 4096))
+    n_blocks = (m + block - 1) // block
+    for b in prange(n_blocks):
+        run_lanes(rows, plain[b * block:min(m, (b + 1) * block)], t_max, out)
 
 
 @jit
 def run_serial(rows, t_max, out):
     """The same integration on one thread, without traces (for benchmarks and dask workers)."""
-    empty = np.zeros((0, N_TRACE))
-    for i in range(rows.shape[0]):
-        run_one(rows[i], t_max, out[i], empty, 1)
+    run_lanes(rows, np.arange(rows.shape[0]), t_max, out)

@@ -17,12 +17,12 @@ C_a : added-mass coefficient [-]; bounds [0, 20].
 
 import math
 
-from penrisk.core.jit import jit
+from penrisk.core.jit import jit, lane_inline
 
 from penrisk.core.layout import DIAM, RHO
 
 
-@jit
+@jit(inline=lane_inline)
 def mass(row, theta):
     """``m_a`` [kg]."""
     r = 0.5 * row[DIAM]

@@ -15,7 +15,7 @@ c : effective cohesion [Pa]; bounds [0, 1e5].
 
 import math
 
-from penrisk.core.jit import jit
+from penrisk.core.jit import jit, lane_inline
 
 from penrisk.core.forces import FRICTION_BAND_MPS
 from penrisk.core.layout import DIAM
@@ -23,7 +23,7 @@ from penrisk.core.layout import DIAM
 SKEMPTON_NC = 9.0
 
 
-@jit
+@jit(inline=lane_inline)
 def force(z, v, z_max, row, theta):
     """``F_c`` [N], resisting downward motion."""
     if z <= 0.0 or v <= 0.0:

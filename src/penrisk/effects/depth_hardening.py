@@ -12,10 +12,10 @@ Parameters
 h : hardening depth [m], the depth over which Cms doubles; bounds [0.02, 50].
 """
 
-from penrisk.core.jit import jit
+from penrisk.core.jit import jit, lane_inline
 
 
-@jit
+@jit(inline=lane_inline)
 def cms_factor(z, v, row, theta):
     """``Cms(z) / Cms`` [-]."""
     return 1.0 + (z if z > 0.0 else 0.0) / theta[0]

@@ -14,12 +14,12 @@ Reference: tangent-ogive geometry, e.g. Crowell, "The descriptive geometry of no
 
 import math
 
-from penrisk.core.jit import jit
+from penrisk.core.jit import jit, lane_inline
 
 from penrisk.core.layout import DIAM, L_NOSE, R_OGIVE
 
 
-@jit
+@jit(inline=lane_inline)
 def area_factor(z, v, row, theta):
     """``A(z) / (pi r^2)`` [-] for a tangent-ogive nose; 1 once the nose is embedded."""
     r = 0.5 * row[DIAM]

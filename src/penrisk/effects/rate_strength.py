@@ -15,10 +15,10 @@ Parameters
 v_ref : reference speed [m/s] at which the strength doubles; bounds [0.1, 1000].
 """
 
-from penrisk.core.jit import jit
+from penrisk.core.jit import jit, lane_inline
 
 
-@jit
+@jit(inline=lane_inline)
 def cms_factor(z, v, row, theta):
     """``Cms(v) / Cms`` [-]."""
     return 1.0 + (v if v > 0.0 else 0.0) / theta[0]

@@ -43,7 +43,7 @@ class Effect:
         force added to the soil force [N]), ``"bearing_factor"`` or ``"drag_factor"`` (a
         factor [-] on the bearing stiffness or the drag).  Each function is
         numba-compilable, its signature follows the hook, and the effect's own parameters
-        arrive as the array ``theta``
+        arrive as the tuple of floats ``theta``
     params : ``{name: (initial, lower, upper)}``, in the order ``theta`` holds them
     source_file : a user file the effect was loaded from, if any
     reference : the literature the effect comes from
@@ -208,12 +208,12 @@ class Model:
 
     def _hook_block(self) -> str:
         """Source of the hook block composing this variant's effects."""
-        lines = [f"{_BLOCK_START} (generated for: {self.name})", "from penrisk.core.jit import jit as _jit"]
+        lines = [f"{_BLOCK_START} (generated for: {self.name})", "from penrisk.core.jit import jit as _jit, lane_inline as _lane_inline"]
         offset = 0
         calls = {h: [] for h in HOOKS}
         for i, e in enumerate(self.effects):
             n = len(e.params)
-            th = f"theta[{offset}:{offset + n}]"
+            th = "(" + "".join(f"theta[{k}], " for k in range(offset, offset + n)) + ")"
             offset += n
             for hook, fn in e.hooks.items():
                 alias = f"_effect_{i}_{hook}"
@@ -233,17 +233,25 @@ class Model:
                 else:
                     args = f"z, v, row, {th}"
                 calls[hook].append(f"{alias}({args})")
+        from penrisk.core.layout import N_INPUTS
+        # Column k of the impact is table[i * a + k * b] (see penrisk.core.kernel._soil).
+        row_items = "".join(f"table[i * a + {k} * b], " for k in range(N_INPUTS))
+        theta_items = "".join(f"table[i * a + {N_INPUTS + k} * b], " for k in range(offset))
+        lines += ["", "", "@_jit(inline=_lane_inline)", "def row_values(table, at):",
+                  "    i, a, b = at", f"    return ({row_items})",
+                  "", "", "@_jit(inline=_lane_inline)", "def theta_values(table, at):",
+                  "    i, a, b = at", f"    return ({theta_items})", ""]
         lines.append(f"BEARING_VARIES = {bool(calls['bearing_factor'])}")
         lines.append(f"DRAG_VARIES = {bool(calls['drag_factor'])}")
         lines.append(f"HAS_EXTRA_FORCE = {bool(calls['extra_force'])}")
         lines.append(f"HAS_ADDED_MASS = {bool(calls['added_mass'])}")
-        lines += ["", "", "@_jit", "def extra_force(z, v, z_max, row, theta):",
+        lines += ["", "", "@_jit(inline=_lane_inline)", "def extra_force(z, v, z_max, row, theta):",
                   f"    return {' + '.join(calls['extra_force']) or '0.0'}",
-                  "", "", "@_jit", "def bearing_factor(z, v, row, theta):",
+                  "", "", "@_jit(inline=_lane_inline)", "def bearing_factor(z, v, row, theta):",
                   f"    return {' * '.join(calls['bearing_factor']) or '1.0'}",
-                  "", "", "@_jit", "def drag_factor(z, v, row, theta):",
+                  "", "", "@_jit(inline=_lane_inline)", "def drag_factor(z, v, row, theta):",
                   f"    return {' * '.join(calls['drag_factor']) or '1.0'}",
-                  "", "", "@_jit", "def added_mass(row, theta):",
+                  "", "", "@_jit(inline=_lane_inline)", "def added_mass(row, theta):",
                   f"    return {' + '.join(calls['added_mass']) or '0.0'}", ""]
         return "\n".join(lines) + "\n"
 

@@ -20,12 +20,12 @@ C_t : lateral loss coefficient [-]; bounds [0, 20].
 
 import math
 
-from penrisk.core.jit import jit
+from penrisk.core.jit import jit, lane_inline
 
 from penrisk.core.layout import DIAM, L_BODY, RHO
 
 
-@jit
+@jit(inline=lane_inline)
 def force(z, v, z_max, row, theta):
     """``F_tilt`` [N], resisting downward motion."""
     if v <= 0.0 or z <= 0.0:

@@ -17,7 +17,7 @@ import math
 import sys
 from pathlib import Path
 
-from penrisk.core.jit import jit
+from penrisk.core.jit import jit, lane_inline
 
 from penrisk.effects.registry import Effect, EffectError, register
 
@@ -69,7 +69,7 @@ def load_effect_function(path: str, name: str):
     module = _import_file(Path(path))
     for v in vars(module).values():
         if isinstance(v, Effect) and v.name == name:
-            return jit(cache=False)(v.hooks["extra_force"])
+            return jit(cache=False, inline=lane_inline)(v.hooks["extra_force"])
     raise EffectError(f"effect file {path} has no effect named {name!r}")
 
 
@@ -91,15 +91,14 @@ def _import_file(path: Path):
 
 def _check_compiles(e: Effect, path: Path) -> None:
     """Compile the effect alone and call it once, so errors name the user's function."""
-    import numpy as np
 
-    theta = np.array([b[0] for b in e.params.values()], dtype=np.float64)
+    theta = tuple(float(b[0]) for b in e.params.values())  # as the kernel passes it
     try:
-        value = jit(cache=False)(e.hooks["extra_force"])(0.1, 1.0, theta)
+        value = jit(cache=False, inline=lane_inline)(e.hooks["extra_force"])(0.1, 1.0, theta)
     except Exception as exc:
         raise EffectError(
             f"effect {e.name!r} in {path} does not compile with numba: it must be a plain "
-            f"function of floats (z, v) and a float array theta, using math/numpy only, "
+            f"function of floats (z, v) and a tuple of floats theta, using math/numpy only, "
             f"and return a float. numba said: {str(exc).splitlines()[0]}") from exc
     if not isinstance(value, float) or not math.isfinite(value):
         raise EffectError(f"effect {e.name!r} in {path} returned {value!r} at z=0.1 m, v=1 m/s "
