@@ -240,18 +240,19 @@ def _mixed_rows(model, theta=()):
 
 @pytest.mark.parametrize("effects", [(), ("depth_hardening", "nose_ogive", "added_mass")],
                          ids=["baseline", "variant"])
-def test_lanes_give_run_one_results_to_the_last_bit(effects):
-    """``run_lanes`` (SIMD across impacts) and ``run_one`` (one impact) share the step, so
-    every output agrees exactly, whatever lane, neighbour or block an impact gets."""
+def test_an_impact_does_not_depend_on_its_lane_neighbours_or_trace(effects):
+    """The kernel advances 16 impacts per thread together (SIMD across impacts): each
+    impact's outputs must be the same to the last bit alone, beside any others, in any
+    lane or block, traced or not, on one thread or all."""
     model = penrisk.Model(effects)
     theta = model.param_initial
     rows = _mixed_rows(model, theta)
     k = model.kernel
     n = len(rows)
-    lanes = np.zeros((n, N_OUTPUTS))
-    k.run_serial(rows, 2.0, lanes)
-    one = np.zeros((n, N_OUTPUTS))  # every row traced: run_one
-    k.run_batch(rows, 2.0, np.arange(n), np.zeros((n, 1, N_TRACE)), 10**9, one,
+    serial = np.zeros((n, N_OUTPUTS))
+    k.run_serial(rows, 2.0, serial)
+    traced = np.zeros((n, N_OUTPUTS))
+    k.run_batch(rows, 2.0, np.arange(n), np.zeros((n, 4, N_TRACE)), 500, traced,
                 np.zeros(n, dtype=np.int64))
     parallel = np.zeros((n, N_OUTPUTS))
     k.run_batch(rows, 2.0, np.full(n, -1), np.zeros((0, 1, N_TRACE)), 1, parallel,
@@ -259,19 +260,34 @@ def test_lanes_give_run_one_results_to_the_last_bit(effects):
     perm = np.random.default_rng(1).permutation(n)
     shuffled = np.zeros((n, N_OUTPUTS))
     k.run_serial(rows[perm], 2.0, shuffled)
-    np.testing.assert_array_equal(lanes, one)
-    np.testing.assert_array_equal(lanes, parallel)
-    np.testing.assert_array_equal(lanes[perm], shuffled)
+    np.testing.assert_array_equal(serial, traced)
+    np.testing.assert_array_equal(serial, parallel)
+    np.testing.assert_array_equal(serial[perm], shuffled)
+    for i in range(10):  # alone, beside 15 idle lanes
+        alone = np.zeros((1, N_OUTPUTS))
+        k.run_serial(rows[i:i + 1], 2.0, alone)
+        np.testing.assert_array_equal(alone[0], serial[i])
     from penrisk.core.layout import O_BOTTOMED, O_CRUSH, O_TIMED_OUT
-    assert lanes[:, O_DIVERGED].any() and lanes[:, O_BOTTOMED].any()
-    assert (lanes[:, O_CRUSH] > 0).any()
+    assert serial[:, O_DIVERGED].any() and serial[:, O_BOTTOMED].any()
+    assert (serial[:, O_CRUSH] > 0).any()
     short = np.zeros((n, N_OUTPUTS))  # t_max cut short: lanes end on the step count
-    k.run_serial(rows, 0.003, short)
-    one_short = np.zeros((n, N_OUTPUTS))
-    k.run_batch(rows, 0.003, np.arange(n), np.zeros((n, 1, N_TRACE)), 10**9, one_short,
+    k.run_serial(rows, 0.1, short)
+    short_traced = np.zeros((n, N_OUTPUTS))
+    k.run_batch(rows, 0.1, np.arange(n), np.zeros((n, 4, N_TRACE)), 7, short_traced,
                 np.zeros(n, dtype=np.int64))
-    np.testing.assert_array_equal(short, one_short)
-    assert short[:, O_TIMED_OUT].any()
+    np.testing.assert_array_equal(short, short_traced)
+    assert short[:, O_TIMED_OUT].any() and not short[:, O_TIMED_OUT].all()
+
+
+def test_trace_records_every_stride_and_the_end_state():
+    """A trace holds the start, every ``stride``-th step and the step the impact ended on."""
+    impact = _impact(v0=9.6)
+    r = penrisk.simulate(impact, trace_stride=7)
+    t = r.trace["time"].values
+    steps = np.rint(t / impact.solver.dt_s).astype(int)
+    assert steps[0] == 0 and np.all(steps[1:-1] % 7 == 0) and np.all(np.diff(steps[:-1]) == 7)
+    assert steps[-1] == r.n_steps
+    assert r.trace["z_m"].values.max() <= r.depth_m + 1e-12
 
 
 def test_batch_equals_single_impacts():

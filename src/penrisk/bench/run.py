@@ -17,6 +17,9 @@ How each figure is measured
   3), after a warm-up call (the kernel loads from numba's disk cache or compiles then).
 - Kernel, one thread: ``numba.set_num_threads(1)`` then ``run_batch``; all threads:
   ``numba.config.NUMBA_NUM_THREADS``.  Per step = total time / total ``n_steps`` output.
+  ``run_batch`` advances ``LANES`` impacts together per thread (``run_lanes``, SIMD across
+  impacts), where the C loop takes one impact after another: the same model and step, each
+  organised as its language makes natural.
 - Plain C: ``c_loop.c``, the same model and step loop, one impact after another
   (:mod:`penrisk.bench.c_reference`), ``cc -O3 -march=native``.  Skipped, and said so, where
   there is no compiler.
@@ -71,7 +74,9 @@ SIZES = {
     # n_kernel: kernel and C workload; n_numpy: NumPy batch; n_acc: accuracy subset per
     # preset (also the solve_ivp impacts); n_memory: the large-batch memory run.
     False: dict(n_kernel=4000, n_numpy=4000, n_acc=6, reps=5, n_memory=1_000_000),
-    True: dict(n_kernel=400, n_numpy=4000, n_acc=3, reps=3, n_memory=100_000),
+    # 4000 in quick mode too: the lanes need some ten impacts each per thread before the
+    # impacts that end a block beside idle lanes stop showing (400 gave 70 % efficiency).
+    True: dict(n_kernel=4000, n_numpy=4000, n_acc=3, reps=3, n_memory=100_000),
 }
 
 
@@ -538,6 +543,8 @@ def run_bench(quick: bool = False, *, _n_impacts: int | None = None, progress=No
     k1 = {
         "ns_per_step": t1 / steps * 1e9, "us_per_impact": t1 / len(rows) * 1e6,
         "run_serial_ns_per_step": t_serial / steps * 1e9,
+        "lanes": int(kmod.LANES),
+        "steps_per_impact": steps / len(rows),
         "lab_us_per_impact": t_lab1 / len(lab_rows) * 1e6,
         "mml_us_per_impact": t_mml1 / len(mml_rows) * 1e6,
         "lab_steps_per_impact": float(out_lab[:, O_NSTEPS].mean()),

@@ -150,7 +150,8 @@ def format_report(r: dict) -> str:
     lines.append(f"  kernel per preset (1 thread): lab {k1['lab_us_per_impact']:.0f} us "
                  f"({k1['lab_steps_per_impact']:.0f} steps), mml {k1['mml_us_per_impact']:.0f} us "
                  f"({k1['mml_steps_per_impact']:.0f} steps); run_serial "
-                 f"{k1['run_serial_ns_per_step']:.1f} ns/step")
+                 f"{k1['run_serial_ns_per_step']:.1f} ns/step; {k1['lanes']} impacts per "
+                 f"thread advanced together")
     acc = r["accuracy"]["per_preset"]
     lines.append("  depth error per preset vs " + r["accuracy"]["reference"] + ": " + "; ".join(
         f"{meth} " + ", ".join(f"{p} {v:.1e}" for p, v in d.items())

@@ -4,18 +4,16 @@
 of rows); each row is independent and uses only its own inputs, so results do not depend
 on the thread count or on how a batch is split.  Nothing from Python enters the step loop.
 
-Two drivers share one step (:func:`_step`), one set-up (:func:`_setup`) and one output
-writer (:func:`_write_outputs`), so they give the same numbers to the last bit:
-
-- :func:`run_lanes` advances ``LANES`` impacts together, one step of each per pass, with
-  the per-impact state in lane-major arrays.  The pass is a loop over lanes with no branch
-  that differs between lanes (the force laws are in select form, see
-  :mod:`penrisk.core.forces`), so LLVM compiles it to SIMD code over impacts; what is
-  sequential per impact (the Hermite peak in the turning step, the pulse histogram, an
-  impact ending and the next one taking its lane) runs in a scalar pass over the lanes
-  that flagged it.  One impact's RK23 step is a chain of dependent operations; lanes
-  give the CPU independent work to fill its vector units and pipelines with.
-- :func:`run_one` integrates one impact and can record its time series (traces).
+:func:`run_lanes` advances ``LANES`` impacts together, one step of each per pass, with the
+per-impact state in lane-major arrays.  The pass is a loop over lanes with no branch that
+differs between lanes (the force laws are in select form, see :mod:`penrisk.core.forces`),
+so LLVM compiles it to SIMD code over impacts; what is sequential per impact (the Hermite
+peak in the turning step, the pulse histogram, a trace record, an impact ending and the
+next one taking its lane) runs in a scalar pass over the lanes that flagged it.  One
+impact's RK23 step is a chain of dependent operations: one impact at a time leaves the
+vector units and most of the pipelines idle, lanes give them independent work.  An
+impact's numbers do not depend on its lane or its neighbours: each lane runs the same
+operations on its own values.
 
 This file is also the *template* of every model variant: :mod:`penrisk.effects.registry`
 copies it with the hook block below replaced by the chosen effects, and compiles that copy
@@ -63,10 +61,10 @@ from penrisk.effects.neglect import (
 # <<< effect hooks
 
 _PULSE_BINS = 64
-# run_batch cuts a batch into 8 blocks per thread, so that the threads finish together.  The
-# thread count is numba's maximum, read when the kernel compiles (get_num_threads() would
-# keep run_batch out of the disk cache); it only shapes the blocks, never a result.
-_BLOCKS = 8 * _numba_config.NUMBA_NUM_THREADS
+# run_batch cuts a batch into up to 8 blocks per thread.  The thread count is numba's
+# maximum, read when the kernel compiles (get_num_threads() would keep run_batch out of the
+# disk cache); it only shapes the blocks, never a result.
+_THREADS = _numba_config.NUMBA_NUM_THREADS
 # A state this far beyond anything physical is a numerical blow-up, not an impact.
 _RUNAWAY_FACTOR = 100.0
 
@@ -78,10 +76,14 @@ not at 8), more and the lanes left idle at the end of a block cost more."""
 # Lane-major slots: value ``k`` of lane ``j`` is ``S[k * LANES + j]`` (state) or
 # ``C[k * LANES + j]`` (per-impact constants).  Constant offsets from one base pointer
 # let LLVM prove that the lanes do not overlap without runtime checks.
+# S_SPREV is the payload reading after the last step (the pulse's previous level); the
+# forces after it and S_SNOSE are kept for trace records; S_NEXT_REC is the step count of
+# the lane's next trace record (inf for a lane without a trace).
 (S_Z, S_V, S_Y, S_U, S_A1, S_B1, S_P1, S_Q1, S_ZMAX, S_CMAX, S_WSOIL, S_WLL, S_ERR, S_N,
  S_DEPTH, S_PPEAK, S_NPEAK, S_BOTT, S_DELTA, S_SPREV, S_SMID, S_ZOLD, S_VOLD, S_TURN,
- S_PULSE, S_STOP, S_DIVERGED, S_EVENT) = range(28)
-N_STATE = 28
+ S_PULSE, S_STOP, S_DIVERGED, S_EVENT, S_FMS, S_FDD, S_FFR, S_FEFF, S_FLL, S_SNOSE,
+ S_NEXT_REC) = range(35)
+N_STATE = 35
 (C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_MTOT, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
  C_RUNAWAY, C_VPRIM0, C_VPL0) = range(23)
@@ -119,10 +121,10 @@ def _soil(z, v, z_max, table, at, drag_b, f_ms0, k_s, k_ser0, fric_c, body_lengt
     """Soil force components ``(F_ms, F_dd, F_fr, F_eff)`` [N] on the primary.
 
     The effect hooks read the impact's inputs as tuples of floats, column ``k`` from
-    ``table[i * a + k * b]`` with ``at = (i, a, b)``: one row (``(0, 0, 1)``) for
-    :func:`run_one`, the lane-major copy (``(j, 1, LANES)``) for :func:`run_lanes`, where
-    the constant stride keeps the loads vectorisable; an array view per lane would put
-    reference counting (calls) into the lane loop and stop its vectorisation.
+    ``table[i * a + k * b]`` with ``at = (i, a, b)``: the lanes' lane-major copy with
+    ``(j, 1, LANES)``, whose constant stride keeps the loads vectorisable, or one row with
+    ``(0, 0, 1)``.  An array view per lane would put reference counting (calls) into the
+    lane loop and stop its vectorisation.
     """
     if BEARING_VARIES:
         row = row_values(table, at)
@@ -343,123 +345,6 @@ def _write_outputs(out, diverged, stopped, n, h, depth, payload_peak, nose_peak,
 
 
 @jit
-def run_one(rows, i, t_max, out, trace, trace_stride):
-    """Integrate the impact of row ``i`` of ``rows``; write its ``OUTPUTS`` row into ``out``.
-
-    ``trace`` is a ``(n_records, N_TRACE)`` array filled every ``trace_stride`` steps (pass a
-    ``(0, N_TRACE)`` array for none).  Returns the number of trace records written.
-    """
-    (h, g, rigid, m_prim, m_pl, m_tot, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length,
-     k_ll, f_lim, stroke, k_stop, guard, v_prim0, v_pl0, n_max, runaway) = _setup(rows, i, t_max)
-    inv_pl_g0 = 1.0 / (m_pl * G0)
-    inv_prim_g0 = 1.0 / (m_prim * G0)  # the nose sensor rides on the primary (and its rock)
-    row = rows[i]
-    at = (0, 0, 1)
-
-    z = 0.0
-    v = v_prim0
-    y = 0.0
-    u = v_pl0
-    z_max = 0.0
-    c_max = 0.0
-    w_soil = 0.0  # int F_soil v dt, integrated with the same stages
-    w_ll = 0.0    # int F_LL (u - v) dt
-
-    a1, b1, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
-        z, v, y, u, z_max, c_max, row, at, rigid, m_prim, m_pl, m_tot, g, drag_b, f_ms0,
-        k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
-    fsoil = fms + fdd + ffr + feff
-    p1 = fsoil * v
-    q1 = fll * (u - v)
-
-    depth = 0.0
-    payload_peak = fll * inv_pl_g0
-    nose_peak = (fsoil - fll) * inv_prim_g0
-    bottomed = False
-    diverged = False
-    max_err = 0.0
-    s_prev = payload_peak
-    pulse = np.zeros(_PULSE_BINS)
-    pulse_top = _pulse_top(payload_peak)
-
-    n_rec = 0
-    n_trace = trace.shape[0]
-    if n_trace > 0:
-        _record(trace, 0, 0.0, z, v, y, u, fms, fdd, ffr, feff, fll, payload_peak, nose_peak)
-        n_rec = 1
-
-    n = 0
-    stopped = False
-    while n < n_max:
-        (zn, vn, yn, un, a1, b1, p1, q1, dw_soil, dw_ll, err, fms, fdd, ffr, feff, fll,
-         delta, bott) = _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, row, at, rigid,
-                              m_prim, m_pl, m_tot, g, drag_b, f_ms0, k_s, k_ser0, fric_c,
-                              body_length, k_ll, f_lim, stroke, k_stop, guard)
-        w_soil += dw_soil
-        w_ll += dw_ll
-        if err > max_err:
-            max_err = err
-        n += 1
-
-        if not (abs(zn) < runaway and abs(vn) < runaway and abs(yn) < runaway
-                and abs(un) < runaway):  # also catches NaN
-            diverged = True
-            break
-
-        # Deepest point: Hermite peak in the step where v turns (MODEL.md).
-        if v > 0.0 and vn <= 0.0:
-            zp = hermite_peak(z, v, zn, vn, h)
-            if zp > depth:
-                depth = zp
-        elif zn > depth:
-            depth = zn
-
-        # History after the accepted step; the FSAL stage above already used these values.
-        if zn > z_max:
-            z_max = zn
-        cn = yn - zn
-        if cn > c_max:
-            c_max = cn
-        z = zn
-        v = vn
-        y = yn
-        u = un
-
-        fsoil = fms + fdd + ffr + feff
-        s_pl = fll * inv_pl_g0
-        s_nose = (fsoil - fll) * inv_prim_g0
-        if s_pl > payload_peak:
-            payload_peak = s_pl
-        if s_nose > nose_peak:
-            nose_peak = s_nose
-        if bott:
-            bottomed = True
-        # Pulse width: only levels above half the running peak can matter at the end.
-        s_mid = 0.5 * (s_prev + s_pl)
-        s_prev = s_pl
-        if s_mid >= 0.5 * payload_peak and s_mid > 0.0:
-            pulse_top = _pulse_add(pulse, pulse_top, s_mid, h)
-
-        if n_trace > 0 and n % trace_stride == 0 and n_rec < n_trace:
-            _record(trace, n_rec, n * h, z, v, y, u, fms, fdd, ffr, feff, fll, s_pl, s_nose)
-            n_rec += 1
-
-        if v <= 0.0 and u <= 0.0:
-            stopped = True
-            break
-
-    if n_trace > 0 and n_rec < n_trace and (n % trace_stride != 0):
-        _record(trace, n_rec, n * h, z, v, y, u, fms, fdd, ffr, feff, fll,
-                fll * inv_pl_g0, (fms + fdd + ffr + feff - fll) * inv_prim_g0)
-        n_rec += 1
-
-    _write_outputs(out, diverged, stopped, n, h, depth, payload_peak, nose_peak, delta,
-                   bottomed, _pulse_width(pulse, pulse_top, payload_peak), rigid, m_prim,
-                   m_pl, g, v_prim0, v_pl0, z, v, y, u, w_soil, w_ll, body_length, max_err)
-    return n_rec
-
-
-@jit
 def _record(trace, k, t, z, v, y, u, fms, fdd, ffr, feff, fll, s_pl, s_nose):
     trace[k, 0] = t
     trace[k, 1] = z
@@ -478,9 +363,11 @@ def _record(trace, k, t, z, v, y, u, fms, fdd, ffr, feff, fll, s_pl, s_nose):
 # ---------------------------------------------------------------- lanes
 
 @jit
-def _lane_load(rows, i, j, t_max, S, C, R, pulse, pulse_top):
+def _lane_load(rows, i, j, t_max, S, C, R, pulse, pulse_top, trace, trace_stride):
     """Put the impact of row ``i`` into lane ``j``: its constants, its initial state, and
-    its inputs into the lane-major copy ``R`` that effect hooks read."""
+    its inputs into the lane-major copy ``R`` that effect hooks read.  ``trace`` is the
+    impact's ``(n_records, N_TRACE)`` record array (``(0, N_TRACE)`` for none); returns the
+    number of records written (the initial state, if it has one)."""
     W = LANES
     for k in range(rows.shape[1]):
         R[k * W + j] = rows[i, k]
@@ -526,10 +413,17 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, pulse_top):
     S[S_PPEAK * W + j] = fll * inv_pl_g0
     S[S_NPEAK * W + j] = (fsoil - fll) * inv_prim_g0
     S[S_SPREV * W + j] = fll * inv_pl_g0
-    S[S_DELTA * W + j] = delta  # run_one's delta before the first step, as in run_one
+    S[S_DELTA * W + j] = delta
     for k in range(_PULSE_BINS):
         pulse[j, k] = 0.0
     pulse_top[j] = _pulse_top(fll * inv_pl_g0)
+    S[S_NEXT_REC * W + j] = np.inf
+    if trace.shape[0] == 0:
+        return 0
+    S[S_NEXT_REC * W + j] = trace_stride
+    _record(trace, 0, 0.0, 0.0, v_prim0, 0.0, v_pl0, fms, fdd, ffr, feff, fll,
+            fll * inv_pl_g0, (fsoil - fll) * inv_prim_g0)
+    return 1
 
 
 @jit
@@ -543,6 +437,7 @@ def _lane_idle(j, S, C):
     C[C_H * W + j] = 0.0
     C[C_NMAX * W + j] = np.inf
     C[C_RUNAWAY * W + j] = np.inf
+    S[S_NEXT_REC * W + j] = np.inf
 
 
 @jit
@@ -592,6 +487,11 @@ def _lanes_advance(S, C, R):
         S[S_P1 * W + j] = p4
         S[S_Q1 * W + j] = q4
         S[S_DELTA * W + j] = delta
+        S[S_FMS * W + j] = fms
+        S[S_FDD * W + j] = fdd
+        S[S_FFR * W + j] = ffr
+        S[S_FEFF * W + j] = feff
+        S[S_FLL * W + j] = fll
         fsoil = fms + fdd + ffr + feff
         s_pl = fll * C[C_INV_PL * W + j]
         s_nose = (fsoil - fll) * C[C_INV_PRIM * W + j]
@@ -600,6 +500,7 @@ def _lanes_advance(S, C, R):
         S[S_PPEAK * W + j] = peak
         nose = S[S_NPEAK * W + j]
         S[S_NPEAK * W + j] = s_nose if s_nose > nose else nose
+        S[S_SNOSE * W + j] = s_nose
         S[S_BOTT * W + j] = 1.0 if bott else S[S_BOTT * W + j]
         s_mid = 0.5 * (S[S_SPREV * W + j] + s_pl)
         S[S_SPREV * W + j] = s_pl
@@ -607,11 +508,23 @@ def _lanes_advance(S, C, R):
         pulse_on = (s_mid >= 0.5 * peak) & (s_mid > 0.0)
         stopped = (vn <= 0.0) & (un <= 0.0)
         timed_out = n >= C[C_NMAX * W + j]
+        record = n >= S[S_NEXT_REC * W + j]
         S[S_TURN * W + j] = 1.0 if turn else 0.0
         S[S_PULSE * W + j] = 1.0 if pulse_on else 0.0
         S[S_STOP * W + j] = 1.0 if stopped else 0.0
         S[S_DIVERGED * W + j] = 1.0 if diverged else 0.0
-        S[S_EVENT * W + j] = 1.0 if (diverged | turn | pulse_on | stopped | timed_out) else 0.0
+        event = diverged | turn | pulse_on | stopped | timed_out | record
+        S[S_EVENT * W + j] = 1.0 if event else 0.0
+
+
+@jit
+def _lane_record(trace, k, S, C, j):
+    """Trace record ``k`` of lane ``j``: its state and forces after its last step."""
+    W = LANES
+    _record(trace, k, S[S_N * W + j] * C[C_H * W + j], S[S_Z * W + j], S[S_V * W + j],
+            S[S_Y * W + j], S[S_U * W + j], S[S_FMS * W + j], S[S_FDD * W + j],
+            S[S_FFR * W + j], S[S_FEFF * W + j], S[S_FLL * W + j], S[S_SPREV * W + j],
+            S[S_SNOSE * W + j])
 
 
 @jit
@@ -628,37 +541,56 @@ def _lane_finish(out, S, C, j, pulse, top):
 
 
 @jit
-def run_lanes(rows, index, t_max, out):
+def _lane_take(rows, index, k, j, t_max, S, C, R, pulse, pulse_top, lane_k, lane_slot,
+               lane_rec, trace_slot, traces, no_trace, trace_stride):
+    """Lane ``j`` takes impact ``index[k]`` (and its trace slot, if it has one)."""
+    i = index[k]
+    slot = trace_slot[i]
+    lane_k[j] = k
+    lane_slot[j] = slot
+    trace = traces[slot] if slot >= 0 else no_trace
+    lane_rec[j] = _lane_load(rows, i, j, t_max, S, C, R, pulse, pulse_top, trace,
+                             trace_stride)
+
+
+@jit
+def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len):
     """Integrate rows ``index[k]`` of ``rows``, ``LANES`` impacts at a time, into ``out``.
 
     Each lane takes the next impact of ``index`` as soon as its own ends, so no lane waits
     for a slow neighbour; only the last ``LANES - 1`` impacts run beside idle lanes.
-    Outputs equal :func:`run_one`'s to the last bit (the same functions in the same order).
+    ``trace_slot[i] >= 0`` asks for row ``i``'s time series in ``traces[trace_slot[i]]``
+    (``(n_records, N_TRACE)``), a record every ``trace_stride`` steps and one at the end;
+    ``trace_len[slot]`` receives the number written.
     """
     W = LANES
     n = index.shape[0]
     S = np.zeros(N_STATE * W)
     C = np.ones(N_CONST * W)
+    R = np.zeros(rows.shape[1] * W)
     pulse = np.zeros((W, _PULSE_BINS))
     pulse_top = np.ones(W)
-    R = np.zeros(rows.shape[1] * W)
-    lane_k = np.full(W, -1, dtype=np.int64)
+    lane_k = np.full(W, -1, dtype=np.int64)     # position in index of the lane's impact
+    lane_slot = np.full(W, -1, dtype=np.int64)  # its trace slot, -1: none
+    lane_rec = np.zeros(W, dtype=np.int64)      # its trace records so far
+    no_trace = np.zeros((0, N_TRACE))
     taken = 0
     active = 0
     for j in range(W):
+        _lane_idle(j, S, C)
         if taken < n:
-            lane_k[j] = taken
-            _lane_load(rows, index[taken], j, t_max, S, C, R, pulse, pulse_top)
+            _lane_take(rows, index, taken, j, t_max, S, C, R, pulse, pulse_top, lane_k,
+                       lane_slot, lane_rec, trace_slot, traces, no_trace, trace_stride)
             taken += 1
             active += 1
-        else:
-            _lane_idle(j, S, C)
     while active > 0:
         _lanes_advance(S, C, R)
         for j in range(W):
             if S[S_EVENT * W + j] == 0.0 or lane_k[j] < 0:
                 continue
-            if S[S_DIVERGED * W + j] == 0.0:
+            slot = lane_slot[j]
+            diverged = S[S_DIVERGED * W + j] != 0.0
+            if not diverged:
                 if S[S_TURN * W + j] != 0.0:
                     zp = hermite_peak(S[S_ZOLD * W + j], S[S_VOLD * W + j], S[S_Z * W + j],
                                       S[S_V * W + j], C[C_H * W + j])
@@ -667,13 +599,25 @@ def run_lanes(rows, index, t_max, out):
                 if S[S_PULSE * W + j] != 0.0:
                     pulse_top[j] = _pulse_add(pulse[j], pulse_top[j], S[S_SMID * W + j],
                                               C[C_H * W + j])
+                if S[S_N * W + j] >= S[S_NEXT_REC * W + j]:
+                    S[S_NEXT_REC * W + j] += trace_stride
+                    if lane_rec[j] < traces.shape[1]:
+                        _lane_record(traces[slot], lane_rec[j], S, C, j)
+                        lane_rec[j] += 1
                 if S[S_STOP * W + j] == 0.0 and S[S_N * W + j] < C[C_NMAX * W + j]:
                     continue
             i = index[lane_k[j]]
+            if slot >= 0:
+                # The end state, unless the last step was recorded already.
+                last_recorded = S[S_N * W + j] % trace_stride == 0 and not diverged
+                if lane_rec[j] < traces.shape[1] and not last_recorded:
+                    _lane_record(traces[slot], lane_rec[j], S, C, j)
+                    lane_rec[j] += 1
+                trace_len[slot] = lane_rec[j]
             _lane_finish(out[i], S, C, j, pulse[j], pulse_top[j])
             if taken < n:
-                lane_k[j] = taken
-                _lane_load(rows, index[taken], j, t_max, S, C, R, pulse, pulse_top)
+                _lane_take(rows, index, taken, j, t_max, S, C, R, pulse, pulse_top, lane_k,
+                           lane_slot, lane_rec, trace_slot, traces, no_trace, trace_stride)
                 taken += 1
             else:
                 lane_k[j] = -1
@@ -687,28 +631,23 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
 
     ``trace_slot[i]`` is the index into ``traces`` (``(n_slots, n_records, N_TRACE)``) for
     the rows whose time series are wanted and -1 for the others; ``trace_len[slot]``
-    receives the number of records written.  ``out`` is ``(n, N_OUTPUTS)``.  Rows without
-    a trace go to :func:`run_lanes` in blocks, several per thread so that the threads
-    finish together; traced rows go to :func:`run_one`.
+    receives the number of records written.  ``out`` is ``(n, N_OUTPUTS)``.  The rows are
+    dealt to blocks like cards (block ``b`` takes rows ``b, b + n_blocks, ...``), so every
+    block holds a like mix of slow and fast impacts even in a batch sorted by cost, and
+    each block runs through :func:`run_lanes` on one thread.
     """
-    n = rows.shape[0]
-    traced = np.flatnonzero(trace_slot >= 0)
-    plain = np.flatnonzero(trace_slot < 0)
-    for k in prange(traced.shape[0]):
-        i = traced[k]
-        slot = trace_slot[i]
-        trace_len[slot] = run_one(rows, i, t_max, out[i], traces[slot], trace_stride)
-    m = plain.shape[0]
-    if m == 0:
-        return
-    block = (m + _BLOCKS - 1) // _BLOCKS
-    block = max(4 * LANES, min(block, 4096))
-    n_blocks = (m + block - 1) // block
+    m = rows.shape[0]
+    per_thread = m // (_THREADS * 8 * LANES)  # blocks of at least 8 impacts per lane
+    per_thread = 1 if per_thread < 1 else (8 if per_thread > 8 else per_thread)
+    n_blocks = _THREADS * per_thread
     for b in prange(n_blocks):
-        run_lanes(rows, plain[b * block:min(m, (b + 1) * block)], t_max, out)
+        run_lanes(rows, np.arange(b, m, n_blocks), t_max, out, trace_slot, traces,
+                  trace_stride, trace_len)
 
 
 @jit
 def run_serial(rows, t_max, out):
     """The same integration on one thread, without traces (for benchmarks and dask workers)."""
-    run_lanes(rows, np.arange(rows.shape[0]), t_max, out)
+    n = rows.shape[0]
+    run_lanes(rows, np.arange(n), t_max, out, np.full(n, -1, dtype=np.int64),
+              np.zeros((0, 1, N_TRACE)), 1, np.zeros(0, dtype=np.int64))
