@@ -78,12 +78,14 @@ not at 8), more and the lanes left idle at the end of a block cost more."""
 # let LLVM prove that the lanes do not overlap without runtime checks.
 # S_SPREV is the payload reading after the last step (the pulse's previous level); the
 # forces after it and S_SNOSE are kept for trace records; S_NEXT_REC is the step count of
-# the lane's next trace record (inf for a lane without a trace).
+# the lane's next trace record (inf for a lane without a trace).  The pulse histogram's
+# top is S_PTOP; a step adds S_PADD (0 when the level is below half the peak) to bin
+# S_PBIN, and flags S_MERGE when the level is above the top (the histogram must widen).
 (S_Z, S_V, S_Y, S_U, S_A1, S_B1, S_P1, S_Q1, S_ZMAX, S_CMAX, S_WSOIL, S_WLL, S_ERR, S_N,
  S_DEPTH, S_PPEAK, S_NPEAK, S_BOTT, S_DELTA, S_SPREV, S_SMID, S_ZOLD, S_VOLD, S_TURN,
- S_PULSE, S_STOP, S_DIVERGED, S_EVENT, S_FMS, S_FDD, S_FFR, S_FEFF, S_FLL, S_SNOSE,
- S_NEXT_REC) = range(35)
-N_STATE = 35
+ S_MERGE, S_STOP, S_DIVERGED, S_EVENT, S_FMS, S_FDD, S_FFR, S_FEFF, S_FLL, S_SNOSE,
+ S_NEXT_REC, S_PTOP, S_PBIN, S_PADD) = range(38)
+N_STATE = 38
 (C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_MTOT, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
  C_RUNAWAY, C_VPRIM0, C_VPL0) = range(23)
@@ -262,16 +264,21 @@ def _pulse_top(payload_peak):
     return top
 
 
+@jit(inline=lane_inline)
+def _pulse_bin(s_mid, top):
+    """The bin of level ``s_mid`` in a level histogram of ``_PULSE_BINS`` bins up to ``top``."""
+    k = np.floor(s_mid / top * _PULSE_BINS)  # s_mid >= 0 here: floor is int()'s truncation
+    return _PULSE_BINS - 1.0 if k >= _PULSE_BINS else k
+
+
 @jit
-def _pulse_add(pulse, top, s_mid, h):
-    """Add ``h`` at level ``s_mid`` to the level histogram ``pulse``; returns its new top."""
+def _pulse_add(hist, top, s_mid, h):
+    """Add ``h`` at level ``s_mid`` to the level histogram ``hist``, first doubling its
+    range as often as the level needs; returns its new top."""
     while s_mid >= top:
-        _pulse_merge(pulse)
+        _pulse_merge(hist)
         top *= 2.0
-    k = int(s_mid / top * _PULSE_BINS)
-    if k >= _PULSE_BINS:
-        k = _PULSE_BINS - 1
-    pulse[k] += h
+    hist[int(_pulse_bin(s_mid, top))] += h
     return top
 
 
@@ -363,7 +370,7 @@ def _record(trace, k, t, z, v, y, u, fms, fdd, ffr, feff, fll, s_pl, s_nose):
 # ---------------------------------------------------------------- lanes
 
 @jit
-def _lane_load(rows, i, j, t_max, S, C, R, pulse, pulse_top, trace, trace_stride):
+def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
     """Put the impact of row ``i`` into lane ``j``: its constants, its initial state, and
     its inputs into the lane-major copy ``R`` that effect hooks read.  ``trace`` is the
     impact's ``(n_records, N_TRACE)`` record array (``(0, N_TRACE)`` for none); returns the
@@ -416,7 +423,7 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, pulse_top, trace, trace_stride
     S[S_DELTA * W + j] = delta
     for k in range(_PULSE_BINS):
         pulse[j, k] = 0.0
-    pulse_top[j] = _pulse_top(fll * inv_pl_g0)
+    S[S_PTOP * W + j] = _pulse_top(fll * inv_pl_g0)
     S[S_NEXT_REC * W + j] = np.inf
     if trace.shape[0] == 0:
         return 0
@@ -438,12 +445,18 @@ def _lane_idle(j, S, C):
     C[C_NMAX * W + j] = np.inf
     C[C_RUNAWAY * W + j] = np.inf
     S[S_NEXT_REC * W + j] = np.inf
+    S[S_PTOP * W + j] = 1.0
 
 
 @jit
-def _lanes_advance(S, C, R):
-    """One step of every lane.  No branch here may differ between lanes (see module doc)."""
+def _lanes_advance(S, C, R, pulse):
+    """One step of every lane; returns how many lanes flagged an event for the scalar pass.
+
+    No branch in the first loop may differ between lanes (see the module doc); the second
+    adds each lane's pulse time to its histogram, a scattered write LLVM leaves scalar.
+    """
     W = LANES
+    n_events = 0
     for j in range(W):
         h = C[C_H * W + j]
         z = S[S_Z * W + j]
@@ -505,16 +518,25 @@ def _lanes_advance(S, C, R):
         s_mid = 0.5 * (S[S_SPREV * W + j] + s_pl)
         S[S_SPREV * W + j] = s_pl
         S[S_SMID * W + j] = s_mid
-        pulse_on = (s_mid >= 0.5 * peak) & (s_mid > 0.0)
+        # Pulse width: only levels above half the running peak can matter at the end.
+        pulse_on = (s_mid >= 0.5 * peak) & (s_mid > 0.0) & (not diverged)
+        top = S[S_PTOP * W + j]
+        widen = pulse_on & (s_mid >= top)
+        S[S_PBIN * W + j] = 0.0 if widen else _pulse_bin(s_mid if pulse_on else 0.0, top)
+        S[S_PADD * W + j] = h if (pulse_on & (not widen)) else 0.0
         stopped = (vn <= 0.0) & (un <= 0.0)
         timed_out = n >= C[C_NMAX * W + j]
         record = n >= S[S_NEXT_REC * W + j]
         S[S_TURN * W + j] = 1.0 if turn else 0.0
-        S[S_PULSE * W + j] = 1.0 if pulse_on else 0.0
+        S[S_MERGE * W + j] = 1.0 if widen else 0.0
         S[S_STOP * W + j] = 1.0 if stopped else 0.0
         S[S_DIVERGED * W + j] = 1.0 if diverged else 0.0
-        event = diverged | turn | pulse_on | stopped | timed_out | record
+        event = diverged | turn | widen | stopped | timed_out | record
         S[S_EVENT * W + j] = 1.0 if event else 0.0
+        n_events += 1 if event else 0
+    for j in range(W):
+        pulse[j, int(S[S_PBIN * W + j])] += S[S_PADD * W + j]
+    return n_events
 
 
 @jit
@@ -528,20 +550,20 @@ def _lane_record(trace, k, S, C, j):
 
 
 @jit
-def _lane_finish(out, S, C, j, pulse, top):
+def _lane_finish(out, S, C, j, pulse):
     W = LANES
     _write_outputs(
         out, S[S_DIVERGED * W + j] != 0.0, S[S_STOP * W + j] != 0.0, S[S_N * W + j],
         C[C_H * W + j], S[S_DEPTH * W + j], S[S_PPEAK * W + j], S[S_NPEAK * W + j],
         S[S_DELTA * W + j], S[S_BOTT * W + j] != 0.0,
-        _pulse_width(pulse, top, S[S_PPEAK * W + j]), C[C_RIGID * W + j] != 0.0,
+        _pulse_width(pulse, S[S_PTOP * W + j], S[S_PPEAK * W + j]), C[C_RIGID * W + j] != 0.0,
         C[C_MPRIM * W + j], C[C_MPL * W + j], C[C_G * W + j], C[C_VPRIM0 * W + j],
         C[C_VPL0 * W + j], S[S_Z * W + j], S[S_V * W + j], S[S_Y * W + j], S[S_U * W + j],
         S[S_WSOIL * W + j], S[S_WLL * W + j], C[C_LBODY * W + j], S[S_ERR * W + j])
 
 
 @jit
-def _lane_take(rows, index, k, j, t_max, S, C, R, pulse, pulse_top, lane_k, lane_slot,
+def _lane_take(rows, index, k, j, t_max, S, C, R, pulse, lane_k, lane_slot,
                lane_rec, trace_slot, traces, no_trace, trace_stride):
     """Lane ``j`` takes impact ``index[k]`` (and its trace slot, if it has one)."""
     i = index[k]
@@ -549,8 +571,7 @@ def _lane_take(rows, index, k, j, t_max, S, C, R, pulse, pulse_top, lane_k, lane
     lane_k[j] = k
     lane_slot[j] = slot
     trace = traces[slot] if slot >= 0 else no_trace
-    lane_rec[j] = _lane_load(rows, i, j, t_max, S, C, R, pulse, pulse_top, trace,
-                             trace_stride)
+    lane_rec[j] = _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride)
 
 
 @jit
@@ -569,7 +590,6 @@ def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_l
     C = np.ones(N_CONST * W)
     R = np.zeros(rows.shape[1] * W)
     pulse = np.zeros((W, _PULSE_BINS))
-    pulse_top = np.ones(W)
     lane_k = np.full(W, -1, dtype=np.int64)     # position in index of the lane's impact
     lane_slot = np.full(W, -1, dtype=np.int64)  # its trace slot, -1: none
     lane_rec = np.zeros(W, dtype=np.int64)      # its trace records so far
@@ -579,12 +599,13 @@ def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_l
     for j in range(W):
         _lane_idle(j, S, C)
         if taken < n:
-            _lane_take(rows, index, taken, j, t_max, S, C, R, pulse, pulse_top, lane_k,
+            _lane_take(rows, index, taken, j, t_max, S, C, R, pulse, lane_k,
                        lane_slot, lane_rec, trace_slot, traces, no_trace, trace_stride)
             taken += 1
             active += 1
     while active > 0:
-        _lanes_advance(S, C, R)
+        if _lanes_advance(S, C, R, pulse) == 0:
+            continue
         for j in range(W):
             if S[S_EVENT * W + j] == 0.0 or lane_k[j] < 0:
                 continue
@@ -596,9 +617,9 @@ def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_l
                                       S[S_V * W + j], C[C_H * W + j])
                     if zp > S[S_DEPTH * W + j]:
                         S[S_DEPTH * W + j] = zp
-                if S[S_PULSE * W + j] != 0.0:
-                    pulse_top[j] = _pulse_add(pulse[j], pulse_top[j], S[S_SMID * W + j],
-                                              C[C_H * W + j])
+                if S[S_MERGE * W + j] != 0.0:
+                    S[S_PTOP * W + j] = _pulse_add(pulse[j], S[S_PTOP * W + j],
+                                                   S[S_SMID * W + j], C[C_H * W + j])
                 if S[S_N * W + j] >= S[S_NEXT_REC * W + j]:
                     S[S_NEXT_REC * W + j] += trace_stride
                     if lane_rec[j] < traces.shape[1]:
@@ -614,9 +635,9 @@ def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_l
                     _lane_record(traces[slot], lane_rec[j], S, C, j)
                     lane_rec[j] += 1
                 trace_len[slot] = lane_rec[j]
-            _lane_finish(out[i], S, C, j, pulse[j], pulse_top[j])
+            _lane_finish(out[i], S, C, j, pulse[j])
             if taken < n:
-                _lane_take(rows, index, taken, j, t_max, S, C, R, pulse, pulse_top, lane_k,
+                _lane_take(rows, index, taken, j, t_max, S, C, R, pulse, lane_k,
                            lane_slot, lane_rec, trace_slot, traces, no_trace, trace_stride)
                 taken += 1
             else:
