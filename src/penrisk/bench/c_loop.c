@@ -1,10 +1,11 @@
 /* The baseline impact model and its RK23 step loop in plain C: the benchmark's yardstick.
  *
- * A line-by-line port of penrisk.core.kernel.run_one for the baseline model (every effect
- * neglected), without traces: the same force laws (shared/MODEL.md), the same fixed-step
- * Bogacki-Shampine 3(2) with FSAL, the same history update after each step, the Hermite
- * depth, the peaks, the payload-pulse histogram, the work balance and the embedded error,
- * so that the C loop does exactly the work the numba kernel does, one impact at a time.
+ * A port of penrisk.core.kernel for the baseline model (every effect neglected), without
+ * traces: the same force laws (shared/MODEL.md), the same fixed-step Bogacki-Shampine 3(2)
+ * with FSAL, the same history update after each step, the Hermite depth, the peaks, the
+ * payload-pulse histogram, the work balance and the embedded error, so that the C loop does
+ * the work the numba kernel does; written as C is written, one impact after another with
+ * the force laws' branches as branches (the kernel advances 16 impacts together instead).
  * Compiled with -DC_DEPTH_HARDENING it is the depth_hardening variant instead (Cms grows as
  * 1 + z / h, h in the row's first effect column), for the cost of an effect's arithmetic.
  *

@@ -1,7 +1,7 @@
 """The plain-C yardstick: ``c_loop.c`` compiled at bench time and called through ctypes.
 
-:func:`load` compiles ``c_loop.c`` (a port of the kernel's ``run_one`` for the baseline
-model, one impact at a time in a loop over impacts) with ``cc -O3 -march=native -shared
+:func:`load` compiles ``c_loop.c`` (a port of the kernel for the baseline model, one
+impact at a time in a loop over impacts) with ``cc -O3 -march=native -shared
 -fPIC`` into a temporary directory, with the row layout of :mod:`penrisk.core.layout`
 passed as ``-D`` macros, and loads it.  Where the machine has no C compiler, or the
 compile fails, it returns ``None`` and says why in :data:`CLoop.reason` terms: the

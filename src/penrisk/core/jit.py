@@ -1,9 +1,8 @@
 """The one jit decorator of penrisk's compiled code.
 
 ``error_model="numpy"``: a float division by zero gives inf/NaN instead of numba's default
-check-and-raise.  That check is what kept the step function ``_derivs`` from being inlined
-(every stage became an indirect call, and effects with a division cost 3x their
-arithmetic); inputs are validated before the kernel runs and the kernel flags a NaN state
+check-and-raise.  That check kept the step's functions from being inlined (every stage
+became an indirect call, and effects with a division cost 3x their arithmetic); inputs are validated before the kernel runs and the kernel flags a NaN state
 as ``diverged``, so nothing relies on the exception.  ``cache=True``: compiled once, then
 loaded from disk.
 """
