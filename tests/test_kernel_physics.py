@@ -279,6 +279,22 @@ def test_an_impact_does_not_depend_on_its_lane_neighbours_or_trace(effects):
     assert short[:, O_TIMED_OUT].any() and not short[:, O_TIMED_OUT].all()
 
 
+def test_idle_lanes_flag_no_event():
+    """Lanes without an impact (a block's tail, a batch under 16) must not wake the scalar
+    pass: an advance over idle lanes reports no event, and leaves their state put."""
+    k = penrisk.BASELINE.kernel
+    W = k.LANES
+    S, C = np.zeros(k.N_STATE * W), np.ones(k.N_CONST * W)
+    R, pulse = np.zeros(30 * W), np.zeros((W, 64))
+    for j in range(W):
+        k._lane_idle(j, S, C)
+    before = S.copy()
+    assert k._lanes_advance(S, C, R, pulse) == 0
+    for slot in (k.S_Z, k.S_V, k.S_Y, k.S_U, k.S_DEPTH):
+        np.testing.assert_array_equal(S[slot * W:(slot + 1) * W], before[slot * W:(slot + 1) * W])
+    assert not pulse.any()
+
+
 def test_trace_records_every_stride_and_the_end_state():
     """A trace holds the start, every ``stride``-th step and the step the impact ended on."""
     impact = _impact(v0=9.6)

@@ -5,14 +5,15 @@ adapted Bendix's footpad-soil law via Witte et al.), on floats in SI units, so t
 can inline it and a test can call it directly.  Sign convention: positive down; a soil
 force that is positive resists downward motion.
 
-The laws are written in *select form*: every branch's value is computed and the one that
-applies is picked (``a if cond else b`` on values already computed).  That is what lets
-LLVM turn the step loop of :func:`penrisk.core.kernel.run_lanes` into SIMD code across
-impacts: a branch that differs between lanes cannot be vectorised, a select can.  The
-values are exactly those of the branching form (a discarded branch may compute an inf or
-a NaN; floating-point exceptions are masked, and it is discarded).  ``lane_inline``
-puts each law into its caller's numba IR: a call left in the loop would also stop the
-vectoriser.
+The laws the step evaluates are written in *select form*: every branch's value is
+computed and the one that applies is picked (``a if cond else b`` on values already
+computed).  That is what lets LLVM turn the kernel's lane loop
+(:func:`penrisk.core.kernel._lanes_advance`) into SIMD code across impacts: a branch that
+differs between lanes cannot be vectorised, a select can.  The values are exactly those of
+the branching form (a discarded branch may compute an inf or a NaN; floating-point
+exceptions are masked, and it is discarded).  ``lane_inline`` puts each law into the lane
+loop's numba IR, where a call would also stop the vectoriser.  :func:`hermite_peak` runs
+once per impact, in the kernel's scalar pass, and keeps its branches.
 """
 
 from __future__ import annotations

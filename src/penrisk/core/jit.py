@@ -2,7 +2,8 @@
 
 ``error_model="numpy"``: a float division by zero gives inf/NaN instead of numba's default
 check-and-raise.  That check kept the step's functions from being inlined (every stage
-became an indirect call, and effects with a division cost 3x their arithmetic); inputs are validated before the kernel runs and the kernel flags a NaN state
+became an indirect call, and effects with a division cost 3x their arithmetic); inputs
+are validated before the kernel runs and the kernel flags a NaN state
 as ``diverged``, so nothing relies on the exception.  ``cache=True``: compiled once, then
 loaded from disk.
 """

@@ -7,7 +7,8 @@ on the thread count or on how a batch is split.  Nothing from Python enters the 
 :func:`run_lanes` advances ``LANES`` impacts together, one step of each per pass, with the
 per-impact state in lane-major arrays.  The pass is a loop over lanes with no branch that
 differs between lanes (the force laws are in select form, see :mod:`penrisk.core.forces`),
-so LLVM compiles it to SIMD code over impacts; what is sequential per impact (the Hermite
+so LLVM compiles it to SIMD code over impacts (an effect whose hooks branch may keep its
+variant's loop scalar: slower, the same numbers); what is sequential per impact (the Hermite
 peak in the turning step, the pulse histogram, a trace record, an impact ending and the
 next one taking its lane) runs in a scalar pass over the lanes that flagged it.  One
 impact's RK23 step is a chain of dependent operations: one impact at a time leaves the
@@ -63,7 +64,7 @@ from penrisk.effects.neglect import (
 _PULSE_BINS = 64
 # run_batch cuts a batch into up to 8 blocks per thread.  The thread count is numba's
 # maximum, read when the kernel compiles (get_num_threads() would keep run_batch out of the
-# disk cache); it only shapes the blocks, never a result.
+# disk cache), and kept with it in the cache; it only shapes the blocks, never a result.
 _THREADS = _numba_config.NUMBA_NUM_THREADS
 # A state this far beyond anything physical is a numerical blow-up, not an impact.
 _RUNAWAY_FACTOR = 100.0
@@ -80,7 +81,7 @@ not at 8), more and the lanes left idle at the end of a block cost more."""
 # forces after it and S_SNOSE are kept for trace records; S_NEXT_REC is the step count of
 # the lane's next trace record (inf for a lane without a trace).  The pulse histogram's
 # top is S_PTOP; a step adds S_PADD (0 when the level is below half the peak) to bin
-# S_PBIN, and flags S_MERGE when the level is above the top (the histogram must widen).
+# S_PBIN, and flags S_MERGE when the level is at or above the top (the histogram must widen).
 (S_Z, S_V, S_Y, S_U, S_A1, S_B1, S_P1, S_Q1, S_ZMAX, S_CMAX, S_WSOIL, S_WLL, S_ERR, S_N,
  S_DEPTH, S_PPEAK, S_NPEAK, S_BOTT, S_DELTA, S_SPREV, S_SMID, S_ZOLD, S_VOLD, S_TURN,
  S_MERGE, S_STOP, S_DIVERGED, S_EVENT, S_FMS, S_FDD, S_FFR, S_FEFF, S_FLL, S_SNOSE,
@@ -435,7 +436,11 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
 
 @jit
 def _lane_idle(j, S, C):
-    """Lane ``j`` holds no impact: a state that stays put and flags nothing."""
+    """Lane ``j`` holds no impact: a state that stays put and flags nothing.
+
+    With ``h = 0`` nothing moves; the primary's ``v = 1`` keeps the lane from reading as
+    stopped (``v <= 0`` and ``u <= 0``), which would wake the scalar pass on every step.
+    """
     W = LANES
     for k in range(N_STATE):
         S[k * W + j] = 0.0
@@ -446,6 +451,7 @@ def _lane_idle(j, S, C):
     C[C_RUNAWAY * W + j] = np.inf
     S[S_NEXT_REC * W + j] = np.inf
     S[S_PTOP * W + j] = 1.0
+    S[S_V * W + j] = 1.0
 
 
 @jit
@@ -581,8 +587,9 @@ def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_l
     Each lane takes the next impact of ``index`` as soon as its own ends, so no lane waits
     for a slow neighbour; only the last ``LANES - 1`` impacts run beside idle lanes.
     ``trace_slot[i] >= 0`` asks for row ``i``'s time series in ``traces[trace_slot[i]]``
-    (``(n_records, N_TRACE)``), a record every ``trace_stride`` steps and one at the end;
-    ``trace_len[slot]`` receives the number written.
+    (``(n_records, N_TRACE)``), a record every ``trace_stride`` steps and one at the end
+    (for an impact that diverged, its runaway state); ``trace_len[slot]`` receives the
+    number written.  ``t_max > 0``: every impact takes at least one step.
     """
     W = LANES
     n = index.shape[0]
@@ -658,7 +665,9 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
     each block runs through :func:`run_lanes` on one thread.
     """
     m = rows.shape[0]
-    per_thread = m // (_THREADS * 8 * LANES)  # blocks of at least 8 impacts per lane
+    # Up to 8 blocks per thread while each keeps at least 8 impacts per lane; a smaller
+    # batch gets one block per thread.
+    per_thread = m // (_THREADS * 8 * LANES)
     per_thread = 1 if per_thread < 1 else (8 if per_thread > 8 else per_thread)
     n_blocks = _THREADS * per_thread
     for b in prange(n_blocks):
