@@ -150,7 +150,8 @@ def test_run_bench_returns_every_required_key(tmp_path):
     import json
 
     from penrisk.bench.run import run_bench
-    from penrisk.cli.bench import format_report, write_json_atomic
+    from penrisk.cli.bench import format_report
+    from penrisk.io.files import write_json
 
     r = run_bench(quick=True, _n_impacts=4)
     for key in REQUIRED:
@@ -166,7 +167,7 @@ def test_run_bench_returns_every_required_key(tmp_path):
     text = format_report(r)
     assert "PASS" in text or "SHORT" in text
     path = tmp_path / "bench.json"
-    write_json_atomic(r, path)
+    write_json(r, path)
     back = json.loads(path.read_text())
     assert set(REQUIRED) <= set(back)
     assert not list(tmp_path.glob(".*.tmp"))

@@ -31,6 +31,22 @@ class CLIError(InputError):
     """A user error: printed as ``penrisk: error: ...`` with exit status 2, no traceback."""
 
 
+def check_outputs(*paths, plot=None) -> None:
+    """Refuse output files that cannot be written, before anything is computed.
+
+    Every path given (None: not asked for) needs an existing directory; ``plot`` also has
+    to be a ``.png``.  A typo in a directory name should cost nothing, not a finished run.
+    """
+    from pathlib import Path
+
+    for p in (*paths, plot):
+        if p and not Path(p).resolve().parent.is_dir():
+            raise CLIError(f"cannot write {p}: directory {Path(p).resolve().parent} "
+                           f"does not exist")
+    if plot and Path(plot).suffix.lower() != ".png":
+        raise CLIError(f"--plot {plot}: the plot is a PNG; give a file name ending in .png")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="penrisk",

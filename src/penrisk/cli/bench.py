@@ -33,9 +33,10 @@ def run(args) -> int:
     import sys
 
     from penrisk.bench.run import run_bench
+    from penrisk.cli import check_outputs
+    from penrisk.io.files import write_json
 
-    if args.json:
-        _check_dir(args.json)
+    check_outputs(args.json)
 
     def progress(line):
         print(line, file=sys.stderr, flush=True)
@@ -43,46 +44,9 @@ def run(args) -> int:
     result = run_bench(quick=args.quick, progress=progress)
     print(format_report(result))
     if args.json:
-        write_json_atomic(result, args.json)
+        write_json(result, args.json)
         print(f"\nfigures written to {args.json}")
     return 0
-
-
-def _check_dir(path):
-    from pathlib import Path
-
-    from penrisk.cli import CLIError
-    parent = Path(path).resolve().parent
-    if not parent.is_dir():
-        raise CLIError(f"cannot write {path}: directory {parent} does not exist")
-
-
-def write_json_atomic(obj, path) -> None:
-    """Write ``obj`` as JSON to ``path`` via a temporary file and :func:`os.replace`."""
-    import json
-    import math
-    import os
-    from pathlib import Path
-
-    def clean(o):
-        if isinstance(o, float) and not math.isfinite(o):
-            return None
-        if isinstance(o, dict):
-            return {str(k): clean(v) for k, v in o.items()}
-        if isinstance(o, (list, tuple)):
-            return [clean(v) for v in o]
-        if hasattr(o, "item") and callable(o.item):  # numpy scalars
-            return clean(o.item())
-        return o
-
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(json.dumps(clean(obj), indent=2) + "\n")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def _fmt(v, unit=""):

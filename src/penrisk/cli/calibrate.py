@@ -87,23 +87,12 @@ def load_effects(names, files):
     return effects
 
 
-def check_outputs(*paths, plot=None):
-    from pathlib import Path
-
-    from penrisk.cli import CLIError
-    from penrisk.cli.compare import _check_outputs
-    _check_outputs(None, plot)
-    for p in paths:
-        if p and not Path(p).resolve().parent.is_dir():
-            raise CLIError(f"cannot write {p}: directory {Path(p).resolve().parent} "
-                           f"does not exist")
-
-
 def run(args) -> int:
     from penrisk.calibration import calibrate, plot_calibration
     from penrisk.cli import CLIError
     from penrisk.cli.compare import resolve_campaign
     from penrisk.effects.registry import Model
+    from penrisk.cli import check_outputs
     from penrisk.io.files import write_json
     from penrisk.measurements import read_campaign
 

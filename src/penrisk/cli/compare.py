@@ -53,29 +53,15 @@ def resolve_campaign(text: str):
                    f"shipped campaigns: {', '.join(names) or '(none)'}")
 
 
-def _check_outputs(json_path, plot_path):
-    # Fail before computing, not after: a typo in a directory name costs nothing then.
-    from pathlib import Path
-
-    from penrisk.cli import CLIError
-    for p in (json_path, plot_path):
-        if p and not Path(p).resolve().parent.is_dir():
-            raise CLIError(f"cannot write {p}: directory {Path(p).resolve().parent} "
-                           f"does not exist")
-    if plot_path and Path(plot_path).suffix.lower() != ".png":
-        raise CLIError(f"--plot {plot_path}: the plot is a PNG; give a file name ending "
-                       f"in .png")
-
-
 def run(args) -> int:
-    from penrisk.cli import CLIError
+    from penrisk.cli import CLIError, check_outputs
     from penrisk.compare import compare_campaign, plot_compare, write_json
     from penrisk.effects.registry import Model
 
     if not args.dt > 0:
         raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
     path = resolve_campaign(args.campaign)
-    _check_outputs(args.json, args.plot)
+    check_outputs(args.json, plot=args.plot)
     model = Model(args.effects)
     result = compare_campaign(path, model=model, dt_s=args.dt)
     print(result.table())

@@ -42,7 +42,8 @@ def run(args) -> int:
 
     from penrisk.calibration import diagnose, plot_diagnosis
     from penrisk.cli import CLIError
-    from penrisk.cli.calibrate import check_outputs, load_effects, parse_cv
+    from penrisk.cli import check_outputs
+    from penrisk.cli.calibrate import load_effects, parse_cv
     from penrisk.cli.compare import resolve_campaign
     from penrisk.io.files import write_json
     from penrisk.measurements import read_campaign

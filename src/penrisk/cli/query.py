@@ -32,15 +32,11 @@ def configure(p):
 
 
 def run(args) -> int:
-    from pathlib import Path
-
     from penrisk.campaign.query import format_query, query
-    from penrisk.cli import CLIError
+    from penrisk.cli import check_outputs
     from penrisk.io.files import write_json
 
-    if args.json and not Path(args.json).resolve().parent.is_dir():
-        raise CLIError(f"cannot write {args.json}: directory {Path(args.json).resolve().parent} "
-                       "does not exist")
+    check_outputs(args.json)
     answer = query(args.result, terrain=args.terrain, design=args.design, method=args.interval)
     answer["result"] = str(args.result)
     print(format_query(answer))

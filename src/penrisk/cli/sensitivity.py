@@ -39,18 +39,12 @@ def configure(p):
 
 
 def run(args) -> int:
-    from pathlib import Path
-
     from penrisk.campaign.config import load_campaign
     from penrisk.campaign.sensitivity import plot_sensitivity, sobol_sensitivity
-    from penrisk.cli import CLIError
+    from penrisk.cli import CLIError, check_outputs
     from penrisk.io.files import write_json
 
-    for path in (args.json, args.plot):
-        # Fail before computing, not after.
-        if path and not Path(path).resolve().parent.is_dir():
-            raise CLIError(f"cannot write {path}: directory {Path(path).resolve().parent} "
-                           "does not exist")
+    check_outputs(args.json, plot=args.plot)
     if args.resamples < 0:
         raise CLIError(f"--resamples {args.resamples}: must be >= 0")
     if args.seed is not None and args.seed < 0:

@@ -38,12 +38,13 @@ def configure(p):
 def run(args) -> int:
     from penrisk.config import build_impact, parse_set
     from penrisk.effects.registry import Model
+    from penrisk.cli import check_outputs
     from penrisk.io.files import write_json, write_netcdf
     from penrisk.simulate import simulate
 
     impact = build_impact(args.probe, args.soil, args.v0, parse_set(args.sets), args.config)
     model = Model(args.effects)
-    _check_outputs(args.plot, args.trace, args.json)
+    check_outputs(args.trace, args.json, plot=args.plot)
     want_trace = bool(args.plot or args.trace)
     result = simulate(impact, model=model, trace=want_trace)
     title = (f"{impact.probe.name} on {impact.soil.name} at {impact.v0_mps:g} m/s, "
@@ -61,16 +62,6 @@ def run(args) -> int:
         write_json(_outputs(result), args.json)
         print(f"outputs written to {args.json}")
     return 0
-
-
-def _check_outputs(*paths):
-    # Fail before computing, not after: a typo in a directory name costs nothing then.
-    from pathlib import Path
-
-    from penrisk.cli import CLIError
-    for p in paths:
-        if p and not Path(p).resolve().parent.is_dir():
-            raise CLIError(f"cannot write {p}: directory {Path(p).resolve().parent} does not exist")
 
 
 def _outputs(result) -> dict:
