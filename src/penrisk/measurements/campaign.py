@@ -320,18 +320,27 @@ def _where(table: _Table, key: str, keys: list[str]) -> list[str]:
     return [f"{table.path} row {n} ({key} {k!r})" for (n, _), k in zip(table.rows, keys)]
 
 
+def _open_keyed(path: pathlib.Path, problems: list[str], what: str,
+                known: Mapping[str, _Column], key: str):
+    """``(table, keys, where)`` of a CSV with one row per ``key``, or None (problems said)."""
+    table = _read_csv(path, problems, what)
+    if table is None:
+        return None
+    _check_header(table, known, problems)
+    if not table.rows:
+        problems.append(f"{path}: has a header but no data rows ({what})")
+        return None
+    keys = _keys(table, key)
+    return table, keys, _where(table, key, keys)
+
+
 # --------------------------------------------------------------------------- tests.csv
 
 def _parse_tests(path: pathlib.Path, problems: list[str]) -> tuple[list[str], dict] | None:
-    table = _read_csv(path, problems, "one row per drop test")
-    if table is None:
+    opened = _open_keyed(path, problems, "one row per drop test", _TEST_BY_NAME, "test_id")
+    if opened is None:
         return None
-    _check_header(table, _TEST_BY_NAME, problems)
-    if not table.rows:
-        problems.append(f"{path}: has a header but no data rows (one row per drop test)")
-        return None
-    keys = _keys(table, "test_id")
-    where = _where(table, "test_id", keys)
+    table, keys, where = opened
     hint = "; leave the cell empty if it was not measured"
     values = {c.name: _parse_column(table, c, where, problems, hint if c.measured else "")
               for c in TEST_COLUMNS}
@@ -371,15 +380,10 @@ def _parse_tests(path: pathlib.Path, problems: list[str]) -> tuple[list[str], di
 
 def _parse_soils(path: pathlib.Path, problems: list[str]) -> dict[str, dict] | None:
     """``{soil name: {column: value, "_row": n}}``, in file order."""
-    table = _read_csv(path, problems, "one row per soil")
-    if table is None:
+    opened = _open_keyed(path, problems, "one row per soil", _SOIL_BY_NAME, "soil")
+    if opened is None:
         return None
-    _check_header(table, _SOIL_BY_NAME, problems)
-    if not table.rows:
-        problems.append(f"{path}: has a header but no data rows (one row per soil)")
-        return None
-    keys = _keys(table, "soil")
-    where = _where(table, "soil", keys)
+    table, keys, where = opened
     values = {c.name: _parse_column(table, c, where, problems) for c in SOIL_COLUMNS}
     soils: dict[str, dict] = {}
     for i, ((n, _), loc, name) in enumerate(zip(table.rows, where, keys)):
