@@ -298,37 +298,10 @@ def scipy_depth(impact, rtol: float, atol: float) -> tuple[float, int]:
     same MODEL.md baseline); only the depth is extracted (largest ``z`` at a turning point
     of the primary, or the final ``z`` if it is still moving down).
     """
-    from scipy.integrate import solve_ivp
+    from penrisk.reference.scipy_model import depth_of, integrate
 
-    from penrisk.reference import scipy_model as ref
-
-    k = ref._coefficients(impact)
-    v0 = float(impact.v0_mps)
-    if k.rigid:
-        rhs, s0, zmax_i = ref._rhs_rigid(k), [0.0, v0, 0.0], 2
-
-        def stop(t, s):
-            return s[1]
-    else:
-        rhs, s0, zmax_i = ref._rhs_two_body(k), [0.0, v0, 0.0, 0.0, 0.0, 0.0], 4
-
-        def stop(t, s):
-            return max(s[1], s[1] + s[3])
-
-    stop.terminal = True
-    stop.direction = -1.0
-
-    def turning(t, s):
-        return s[1]
-
-    turning.direction = -1.0
-    sol = solve_ivp(rhs, (0.0, float(impact.solver.t_max_s)), s0, method="RK23", rtol=rtol,
-                    atol=atol, events=[turning, stop])
-    cands = [float(e[0]) for e in sol.y_events[0]]
-    end = sol.y[:, -1]
-    if end[1] > 0.0 or not cands:
-        cands.append(float(max(end[0], end[zmax_i])))
-    return max(cands), int(sol.nfev)
+    k, sol = integrate(impact, method="RK23", rtol=rtol, atol=atol)
+    return depth_of(k, sol), int(sol.nfev)
 
 
 def _scipy_block(acc_sets, kernel_err, reps, progress):

@@ -246,6 +246,61 @@ def _refined_max(dense, times, values, f) -> float:
     return best
 
 
+def integrate(impact: Impact, *, method: str = "RK23", rtol: float, atol: float,
+              max_step: float | None = None, t_end: float | None = None,
+              dense_output: bool = False):
+    """``(coefficients, solve_ivp solution)`` of one impact: the state ``(z, v, z_max)``
+    (rigid payload) or ``(z, v, c, w, z_max, c_max)``, with the turning-point event and,
+    unless integrating to a fixed ``t_end`` [s], the terminal stop event."""
+    k = _coefficients(impact)
+    v0 = float(impact.v0_mps)
+
+    if k.rigid:
+        rhs = _rhs_rigid(k)
+        s0 = [0.0, v0, 0.0]
+
+        def stop(t, s):
+            return s[1]
+    else:
+        rhs = _rhs_two_body(k)
+        s0 = [0.0, v0, 0.0, 0.0, 0.0, 0.0]  # z, v, c, w = u - v, z_max, c_max
+
+        def stop(t, s):
+            # Both bodies have stopped moving down exactly when max(v, u) <= 0 (u = v + w).
+            return max(s[1], s[1] + s[3])
+
+    stop.terminal = True
+    stop.direction = -1.0
+
+    def turning(t, s):
+        return s[1]
+
+    turning.terminal = False
+    turning.direction = -1.0
+
+    events = [turning] if t_end is not None else [turning, stop]
+    t_final = float(t_end) if t_end is not None else float(impact.solver.t_max_s)
+    sol = solve_ivp(
+        rhs, (0.0, t_final), s0, method=method, rtol=rtol, atol=atol,
+        max_step=np.inf if max_step is None else max_step,
+        events=events, dense_output=dense_output,
+    )
+    if sol.status < 0:
+        raise RuntimeError(f"solve_ivp failed: {sol.message}")
+    return k, sol
+
+
+def depth_of(k, sol) -> float:
+    """Deepest nose depth [m] of an :func:`integrate` solution: the largest ``z`` at a
+    turning point of the primary, or the end state's if it is still moving down (then it
+    is deeper than any earlier turn)."""
+    s_end = sol.y[:, -1]
+    candidates = [float(ev[0]) for ev in sol.y_events[0]]
+    if s_end[1] > 0.0 or not candidates:
+        candidates.append(float(max(s_end[0], s_end[2 if k.rigid else 4])))
+    return max(candidates)
+
+
 def solve_impact_scipy(
     impact: Impact,
     *,
@@ -291,53 +346,13 @@ def solve_impact_scipy(
     impact.validate()
     if t_end is not None and not t_end > 0.0:
         raise ValueError(f"t_end = {t_end!r} must be positive")
-    k = _coefficients(impact)
-    v0 = float(impact.v0_mps)
-
-    if k.rigid:
-        rhs = _rhs_rigid(k)
-        s0 = [0.0, v0, 0.0]
-
-        def stop(t, s):
-            return s[1]
-    else:
-        rhs = _rhs_two_body(k)
-        s0 = [0.0, v0, 0.0, 0.0, 0.0, 0.0]  # z, v, c, w = u - v, z_max, c_max
-
-        def stop(t, s):
-            # Both bodies have stopped moving down exactly when max(v, u) <= 0 (u = v + w).
-            return max(s[1], s[1] + s[3])
-
-    stop.terminal = True
-    stop.direction = -1.0
-
-    def turning(t, s):
-        return s[1]
-
-    turning.terminal = False
-    turning.direction = -1.0
-
-    events = [turning] if t_end is not None else [turning, stop]
-    t_final = float(t_end) if t_end is not None else float(impact.solver.t_max_s)
-    sol = solve_ivp(
-        rhs, (0.0, t_final), s0, method=method, rtol=rtol, atol=atol,
-        max_step=np.inf if max_step is None else max_step,
-        events=events, dense_output=True,
-    )
-    if sol.status < 0:
-        raise RuntimeError(f"solve_ivp failed: {sol.message}")
-
+    k, sol = integrate(impact, method=method, rtol=rtol, atol=atol, max_step=max_step,
+                       t_end=t_end, dense_output=True)
     stopped = t_end is None and len(sol.t_events[1]) > 0
     timed_out = t_end is None and not stopped
     t_stop = float(sol.t[-1])  # the stop-event instant when it fired (solve_ivp ends there)
     s_end = sol.y[:, -1]
-
-    # Depth: the largest z at a turning point of the primary; if it is still moving down
-    # at the end (t_end or time-out), the end state is deeper than any earlier turn.
-    candidates = [float(ev[0]) for ev in sol.y_events[0]]
-    if s_end[1] > 0.0 or not candidates:
-        candidates.append(float(max(s_end[0], s_end[2 if k.rigid else 4])))
-    depth = max(candidates)
+    depth = depth_of(k, sol)
 
     # Peaks: accepted steps + event instants + a fine dense-output grid, then refined
     # between the neighbours of the best sample (module docstring).
