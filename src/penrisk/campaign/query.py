@@ -20,6 +20,8 @@ Everything is computed from the result's variables and attributes alone.
 
 from __future__ import annotations
 
+import contextlib
+
 import json
 import math
 from pathlib import Path
@@ -81,13 +83,20 @@ def open_result(path: str | Path):
     return ds
 
 
-def _dataset(ds_or_path):
-    """``(dataset, opened here?)``."""
+@contextlib.contextmanager
+def result_dataset(ds_or_path):
+    """A campaign result given as a Dataset or a path, for a ``with`` block; a file opened
+    here is closed at the block's end, a Dataset handed in is left open."""
     if isinstance(ds_or_path, (str, Path)):
-        return open_result(ds_or_path), True
+        ds = open_result(ds_or_path)
+        try:
+            yield ds
+        finally:
+            ds.close()
+        return
     if "campaign" not in getattr(ds_or_path, "attrs", {}):
         raise ResultError("the dataset is not a penrisk campaign result (no 'campaign' attribute)")
-    return ds_or_path, False
+    yield ds_or_path
 
 
 # ------------------------------------------------------------------------------ metadata
@@ -271,12 +280,8 @@ def query(ds_or_path, terrain: str | None = None, design: int | None = None,
     if method not in INTERVAL_METHODS:
         raise QueryError(f"interval method {method!r}{did_you_mean(method, INTERVAL_METHODS)}; "
                          f"one of {', '.join(INTERVAL_METHODS)}")
-    ds, opened = _dataset(ds_or_path)
-    try:
+    with result_dataset(ds_or_path) as ds:
         return _query(ds, terrain, design, method)
-    finally:
-        if opened:
-            ds.close()
 
 
 def _query(ds, terrain, design, method) -> dict:
@@ -448,12 +453,8 @@ def format_query(result: dict) -> str:
 
 def summarize_text(ds_or_path) -> str:
     """The compact table ``penrisk run`` prints: one line per terrain (x design)."""
-    ds, opened = _dataset(ds_or_path)
-    try:
+    with result_dataset(ds_or_path) as ds:
         result = _query(ds, None, None, "wilson")
-    finally:
-        if opened:
-            ds.close()
     several = len(result["designs"]) > 1
     crit = result["success_criteria"]
     header = ["terrain"] + (["design"] if several else []) + \

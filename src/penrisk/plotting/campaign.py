@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from penrisk.campaign.query import result_dataset
 from penrisk.io.files import atomic_path
 
 FIGURES = {
@@ -41,11 +42,6 @@ _MAX_POINTS = 12000  # per panel of the scatter plot
 
 
 # ------------------------------------------------------------------------------ helpers
-
-def _open(ds_or_path):
-    from penrisk.campaign.query import _dataset
-    return _dataset(ds_or_path)
-
 
 def _figure(w, h):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -97,8 +93,7 @@ def plot_depth_distributions(ds_or_path, path, summary: dict | None = None) -> P
     window shaded, p1/p50/p99 marked, and P(success) written in the corner."""
     from penrisk.campaign.query import designs_of, query, success_criteria, terrain_names
 
-    ds, opened = _open(ds_or_path)
-    try:
+    with result_dataset(ds_or_path) as ds:
         names, designs, crit = terrain_names(ds), designs_of(ds), success_criteria(ds)
         summary = summary or query(ds)
         a = _arrays(ds, ("terrain", "design", "depth_m"))
@@ -156,9 +151,6 @@ def plot_depth_distributions(ds_or_path, path, summary: dict | None = None) -> P
             axes[0].legend(handles, labels, loc="center right", fontsize=8.5)
         fig.suptitle(_title(ds, "depth distributions"), fontsize=11)
         return _save(fig, path)
-    finally:
-        if opened:
-            ds.close()
 
 
 def plot_peak_g_vs_depth(ds_or_path, path) -> Path:
@@ -170,8 +162,7 @@ def plot_peak_g_vs_depth(ds_or_path, path) -> Path:
 
     from penrisk.campaign.query import _flag_names, designs_of, success_criteria, terrain_names
 
-    ds, opened = _open(ds_or_path)
-    try:
+    with result_dataset(ds_or_path) as ds:
         names, designs, crit = terrain_names(ds), designs_of(ds), success_criteria(ds)
         a = _arrays(ds, ("terrain", "design", "depth_m", "payload_peak_g", "bottomed",
                          "soil_class"))
@@ -245,17 +236,13 @@ def plot_peak_g_vs_depth(ds_or_path, path) -> Path:
                    fontsize=8.5)
         fig.suptitle(_title(ds, "payload peak g against depth"), fontsize=11)
         return _save(fig, path)
-    finally:
-        if opened:
-            ds.close()
 
 
 def plot_success_vs_rock_abundance(ds_or_path, path, summary: dict | None = None) -> Path:
     """P(success) with its 95 % interval against the terrains' rock abundance, per design."""
     from penrisk.campaign.query import designs_of, query
 
-    ds, opened = _open(ds_or_path)
-    try:
+    with result_dataset(ds_or_path) as ds:
         summary = summary or query(ds)
         designs = designs_of(ds)
         several = len(designs) > 1
@@ -295,9 +282,6 @@ def plot_success_vs_rock_abundance(ds_or_path, path, summary: dict | None = None
                   title_fontsize=7.5)
         fig.suptitle(_title(ds, "success against rock abundance"), fontsize=11)
         return _save(fig, path)
-    finally:
-        if opened:
-            ds.close()
 
 
 def plot_failure_modes(ds_or_path, path, summary: dict | None = None) -> Path:
@@ -307,8 +291,7 @@ def plot_failure_modes(ds_or_path, path, summary: dict | None = None) -> Path:
 
     from penrisk.campaign.query import designs_of, query
 
-    ds, opened = _open(ds_or_path)
-    try:
+    with result_dataset(ds_or_path) as ds:
         summary = summary or query(ds)
         designs = designs_of(ds)
         several = len(designs) > 1
@@ -350,9 +333,6 @@ def plot_failure_modes(ds_or_path, path, summary: dict | None = None) -> Path:
                        handletextpad=0, title="designs", title_fontsize=8.5)
         fig.suptitle(_title(ds, "outcomes and failure modes"), fontsize=11)
         return _save(fig, path)
-    finally:
-        if opened:
-            ds.close()
 
 
 # ------------------------------------------------------------------------------ report
@@ -373,8 +353,7 @@ def write_report(ds_or_path, out_dir, result_name: str | None = None) -> dict[st
                          f"{out_dir.resolve().parent} does not exist")
     if result_name is None and isinstance(ds_or_path, (str, Path)):
         result_name = str(ds_or_path)
-    ds, opened = _open(ds_or_path)
-    try:
+    with result_dataset(ds_or_path) as ds:
         out_dir.mkdir(exist_ok=True)
         summary = query(ds)
         if result_name:
@@ -390,9 +369,6 @@ def write_report(ds_or_path, out_dir, result_name: str | None = None) -> dict[st
         write_json(summary, out_dir / "summary.json")
         written["summary.json"] = out_dir / "summary.json"
         table = summarize_text(ds)
-    finally:
-        if opened:
-            ds.close()
     lines = [f"# Campaign report: {summary['campaign']}", ""]
     if summary.get("description"):
         lines += [summary["description"], ""]
