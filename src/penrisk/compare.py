@@ -166,7 +166,7 @@ def predict_campaign(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None, mo
         data, coords={"test_id": ("test", np.array(ids, dtype=str),
                                   dict(ds["test_id"].attrs))},
         attrs={"model": model.name,
-               "theta": [float(x) for x in (model.param_initial if theta is None else theta)],
+               "theta": [float(x) for x in (model.theta if theta is None else theta)],
                "dt_s": float(dt_s), "t_max_s": float(t_max_s),
                "campaign_name": ds.attrs.get("campaign_name", "")})
     return out.set_xindex("test_id")

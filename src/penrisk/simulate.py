@@ -71,7 +71,7 @@ def impact_row(impact: Impact, model: Model = BASELINE, theta: Sequence[float] |
         "rock_mass_kg": impact.rock_mass_kg,
         "rock_bluntness": impact.rock_bluntness,
     }
-    theta = model.param_initial if theta is None else list(theta)
+    theta = model.theta if theta is None else list(theta)
     if len(theta) != len(model.param_names):
         raise ParameterError(f"model {model.name} takes {len(model.param_names)} effect "
                              f"parameters {model.param_names}, got {len(theta)}")
@@ -106,6 +106,8 @@ def rows_from_table(table: Mapping[str, object], base: Impact | None = None,
             rows[:, j] = np.broadcast_to(np.asarray(table[name], dtype=np.float64), n)
         elif defaults is not None:
             rows[:, j] = defaults[j]
+        elif j >= N_INPUTS:
+            rows[:, j] = model.theta[j - N_INPUTS]  # an effect parameter: the model's value
         else:
             raise ParameterError(f"impact column {name!r} is missing and no base impact is given")
     _validate_rows(rows)

@@ -68,7 +68,7 @@ from penrisk.core.layout import (
 )
 from penrisk.core.stability import SAFETY, max_stable_dt
 from penrisk.errors import InputError
-from penrisk.measurements.campaign import SERIES_SIGNALS, campaign_impacts
+from penrisk.measurements.campaign import SERIES_SIGNALS, campaign_impacts, soils_of_campaign
 from penrisk.parameters import Soil, Solver
 
 DT_CAP_S = 5e-5
@@ -209,29 +209,6 @@ def settle_records(traces: np.ndarray, trace_len: np.ndarray, outputs: np.ndarra
             f = s1 / (s1 - s2)
             traces[b, n - 1] = prev + f * (last - prev)
     return at_rest
-
-
-def soils_of_campaign(ds: xr.Dataset) -> dict[str, Soil]:
-    """The campaign's own soils by name, in order of first use (Cd/Cms NaN where absent)."""
-    out: dict[str, Soil] = {}
-    for i, name in enumerate(str(s) for s in ds["soil"].values):
-        if name in out:
-            continue
-
-        def f(var):
-            return float(ds[var].values[i])
-
-        def opt(var):
-            x = f(var)
-            return None if math.isnan(x) else x
-
-        out[name] = Soil(
-            name=name, rho_kgm3=f("soil_rho_kgm3"), E_Pa=f("soil_E_Pa"), nu=f("soil_nu"),
-            mu=f("soil_mu"), Cd=f("soil_Cd"), Cms=f("soil_Cms"), phi_deg=opt("soil_phi_deg"),
-            K0=f("soil_K0"), S_number=opt("soil_S_number"),
-            cohesion_Pa=f("soil_cohesion_Pa"),
-            source=f"campaign {ds.attrs.get('campaign_name', '?')}, soils.csv")
-    return out
 
 
 @dataclasses.dataclass

@@ -18,6 +18,8 @@ examples:
   penrisk compare paper-table5
   penrisk compare paper-table5 --json compare.json --plot compare.png
   penrisk compare my-campaign/ --effect nose_ogive --dt 5e-6
+  penrisk compare my-campaign/ --effect depth_hardening --set depth_hardening.h=0.5
+  penrisk compare my-campaign/ --model model.toml   # a calibrated model, its fitted soils
 """
 
 
@@ -27,8 +29,8 @@ def configure(p):
                         "(e.g. paper-table5)")
     p.add_argument("--json", metavar="FILE", help="write the comparison as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="draw measured against predicted (PNG)")
-    p.add_argument("--effect", dest="effects", action="append", default=[], metavar="NAME",
-                   help="switch a named effect on (repeatable); default: the baseline")
+    from penrisk.cli.model_options import add_model_arguments
+    add_model_arguments(p)
     p.add_argument("--dt", type=float, default=1e-5, metavar="S",
                    help="RK23 step [s] (default 1e-5)")
 
@@ -55,15 +57,24 @@ def resolve_campaign(text: str):
 
 def run(args) -> int:
     from penrisk.cli import CLIError, check_outputs
+    from penrisk.cli.model_options import model_from_args
     from penrisk.compare import compare_campaign, plot_compare, write_json
-    from penrisk.effects.registry import Model
+    from penrisk.measurements import read_campaign, soils_of_campaign
 
     if not args.dt > 0:
         raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
     path = resolve_campaign(args.campaign)
     check_outputs(args.json, plot=args.plot)
-    model = Model(args.effects)
-    result = compare_campaign(path, model=model, dt_s=args.dt)
+    model, model_file = model_from_args(args)
+    ds = read_campaign(path)
+    soils = None
+    if model_file is not None:
+        own = soils_of_campaign(ds)
+        soils = model_file.apply_soils(own)
+        fitted = [n for n in own if n in model_file.soils]
+        print(f"soils with Cd, Cms from {model_file.path}: {', '.join(fitted) or '(none)'}; "
+              f"from the campaign: {', '.join(n for n in own if n not in fitted) or '(none)'}")
+    result = compare_campaign(ds, soils=soils, model=model, dt_s=args.dt)
     print(result.table())
     if args.json:
         write_json(result, args.json)

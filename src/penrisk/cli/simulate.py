@@ -4,7 +4,8 @@ from __future__ import annotations
 
 HELP = "simulate one impact and look at it"
 DESCRIPTION = """\
-Simulate one vertical impact with the baseline model (shared/MODEL.md) and print depth,
+Simulate one vertical impact with the model (the baseline of shared/MODEL.md, plus any
+effects switched on) and print depth,
 payload and nose peak g, limiter crush, bottoming, stop time and the other outputs.
 
 Parameters come from presets (--probe, --soil), then a TOML file (--config), then
@@ -16,6 +17,8 @@ examples:
   penrisk simulate --probe lab --soil wf34 --v0 9.6 --plot impact.png --trace impact.nc
   penrisk simulate --probe lab --soil wf34 --v0 9.6 --set limiter.f_lim_N=3310
   penrisk simulate --probe mml --soil mars-dem --v0 50 --effect nose_ogive
+  penrisk simulate --v0 9.6 --effect depth_hardening --set depth_hardening.h=0.3
+  penrisk simulate --v0 9.6 --model model.toml     # a calibrated model, fitted soils included
 """
 
 
@@ -24,11 +27,11 @@ def configure(p):
     p.add_argument("--soil", help="soil preset (default: wf34)")
     p.add_argument("--v0", type=float, metavar="M/S", help="impact velocity [m/s]")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a parameter by dotted name, e.g. limiter.f_lim_N=3310 "
-                        "(repeatable)")
+                   help="override a parameter by dotted name, e.g. limiter.f_lim_N=3310, "
+                        "or an effect parameter, e.g. depth_hardening.h=0.3 (repeatable)")
     p.add_argument("--config", metavar="FILE.toml", help="TOML file of parameters")
-    p.add_argument("--effect", dest="effects", action="append", default=[], metavar="NAME",
-                   help="switch a named effect on (repeatable); default: the baseline")
+    from penrisk.cli.model_options import add_model_arguments
+    add_model_arguments(p, sets=False)
     p.add_argument("--plot", metavar="FILE.png", help="draw depth, velocity, forces and "
                                                       "accelerometers over time")
     p.add_argument("--trace", metavar="FILE.nc", help="write the time series (netCDF)")
@@ -36,20 +39,37 @@ def configure(p):
 
 
 def run(args) -> int:
-    from penrisk.config import build_impact, parse_set
-    from penrisk.effects.registry import Model
+    import dataclasses
+
     from penrisk.cli import check_outputs
+    from penrisk.cli.model_options import describe_values, model_from_args
+    from penrisk.config import build_impact, parse_set
+    from penrisk.model import split_effect_values
     from penrisk.io.files import write_json, write_netcdf
     from penrisk.simulate import simulate
 
-    impact = build_impact(args.probe, args.soil, args.v0, parse_set(args.sets), args.config)
-    model = Model(args.effects)
+    impact_sets, effect_values = split_effect_values(parse_set(args.sets))
+    impact = build_impact(args.probe, args.soil, args.v0, impact_sets, args.config)
+    model, model_file = model_from_args(args, effect_values)
+    note = None
+    if model_file is not None and impact.soil.name in model_file.soils:
+        explicit = [k for k in ("soil.Cd", "soil.Cms") if k in impact_sets]
+        fitted = model_file.apply_soils({impact.soil.name: impact.soil})[impact.soil.name]
+        impact = dataclasses.replace(impact, soil=dataclasses.replace(
+            fitted, **{k.split(".")[1]: getattr(impact.soil, k.split(".")[1]) for k in explicit}))
+        note = (f"soil {impact.soil.name}: Cd = {impact.soil.Cd:.4g}, Cms = {impact.soil.Cms:.4g}"
+                f" (calibrated, from {model_file.path}"
+                + (f"; {', '.join(explicit)} as --set" if explicit else "") + ")")
     check_outputs(args.trace, args.json, plot=args.plot)
     want_trace = bool(args.plot or args.trace)
     result = simulate(impact, model=model, trace=want_trace)
+    values = describe_values(model)
     title = (f"{impact.probe.name} on {impact.soil.name} at {impact.v0_mps:g} m/s, "
-             f"g = {impact.gravity:g} m/s^2, model {model.name}")
+             f"g = {impact.gravity:g} m/s^2, model {model.name}"
+             + (f" ({values})" if values else ""))
     print(title)
+    if note:
+        print(note)
     print(result.summary())
     if args.trace:
         write_netcdf(_trace_with_outputs(result, impact, model), args.trace)
@@ -81,7 +101,9 @@ def _trace_with_outputs(result, impact, model):
         units, long_name = OUTPUT_UNITS[name]
         ds[name] = ((), int(value) if isinstance(value, bool) else value,
                     {"units": units, "long_name": long_name})
-    flat = {"penrisk_version": __version__, "model": model.name, "v0_mps": impact.v0_mps,
+    flat = {"penrisk_version": __version__, "model": model.name,
+            **{f"model.{k}": v for k, v in zip(model.param_names, model.theta)},
+            "v0_mps": impact.v0_mps,
             "gravity_mps2": impact.gravity, "dt_s": impact.solver.dt_s}
     for prefix, obj in (("probe", impact.probe), ("limiter", impact.probe.limiter),
                         ("soil", impact.soil)):

@@ -17,7 +17,8 @@ import importlib.util
 import inspect
 import os
 import sys
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -138,12 +139,70 @@ class Model:
 
     _kernels: dict[str, object] = {}
 
-    def __init__(self, effects: Sequence[str | Effect] = ()):
+    def __init__(self, effects: Sequence[str | Effect] = (),
+                 values: Mapping[str, float] | None = None):
         self.effects: tuple[Effect, ...] = tuple(
             e if isinstance(e, Effect) else get_effect(e) for e in effects)
         names = [e.name for e in self.effects]
         if len(set(names)) != len(names):
             raise EffectError(f"an effect is switched on twice: {names}")
+        self.values: dict[str, float] = {}
+        for key, value in (values or {}).items():
+            self.values[key] = self.check_value(key, value)
+
+    def check_value(self, key: str, value) -> float:
+        """``value`` as the float of effect parameter ``key`` (``effect.param``), or an
+        :class:`EffectError` naming the parameter and what would be valid."""
+        bounds = dict(zip(self.param_names, self.param_bounds))
+        if key not in bounds:
+            raise EffectError(self.unknown_parameter_message(key))
+        lo, hi = bounds[key]
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise EffectError(f"effect parameter {key} = {value!r} is not a number") from None
+        if isinstance(value, bool) or not math.isfinite(number):
+            raise EffectError(f"effect parameter {key} = {value!r} must be a finite number")
+        if not lo <= number <= hi:
+            raise EffectError(f"effect parameter {key} = {number:g} is outside its declared "
+                              f"bounds [{lo:g}, {hi:g}]")
+        return number
+
+    def unknown_parameter_message(self, key: str) -> str:
+        """Why ``key`` is no parameter of this model: a typo, or an effect not switched on."""
+        effect = key.split(".", 1)[0]
+        on = [e.name for e in self.effects]
+        if effect not in on:
+            _load_library()
+            if effect in LIBRARY:
+                return (f"{key} is a parameter of effect {effect}, which is not switched on: "
+                        f"switch it on first (--effect {effect}, or effects = [\"{effect}\"] "
+                        f"in a [model] table)")
+            known = on + sorted(LIBRARY)
+            return (f"{key}: {effect!r} is not an effect{did_you_mean(effect, known)}; "
+                    f"switched on: {', '.join(on) or '(none)'}")
+        return (f"unknown effect parameter {key!r}{did_you_mean(key, self.param_names)}; "
+                f"the parameters of this model are {', '.join(self.param_names) or '(none)'}")
+
+    def with_values(self, values: Mapping[str, float]) -> "Model":
+        """The same effects with ``values`` set on top of this model's own."""
+        return Model(self.effects, {**self.values, **dict(values)})
+
+    @property
+    def theta(self) -> list[float]:
+        """The effect parameters in kernel order: the values set, else the declared initial."""
+        return [self.values.get(n, init) for n, init in zip(self.param_names, self.param_initial)]
+
+    def describe(self) -> dict:
+        """Effects, user effect files (path and sha256) and every parameter value: what a
+        result needs to say which model made it."""
+        files = {}
+        for e in self.effects:
+            if e.source_file:
+                files[e.source_file] = hashlib.sha256(Path(e.source_file).read_bytes()).hexdigest()
+        return {"effects": [e.name for e in self.effects],
+                "effect_files": [{"path": p, "sha256": h} for p, h in files.items()],
+                "values": dict(zip(self.param_names, self.theta))}
 
     @property
     def name(self) -> str:
@@ -161,7 +220,21 @@ class Model:
     def param_bounds(self) -> list[tuple[float, float]]:
         return [(float(b[1]), float(b[2])) for e in self.effects for b in e.params.values()]
 
+    def __reduce__(self):
+        # Pickled by what it is, not by its functions: a user effect's functions live in a
+        # module imported from a file, which a dask worker cannot import by name.  The
+        # file's text travels along, so a worker on another machine can load it too.
+        specs = []
+        for e in self.effects:
+            if e.source_file:
+                specs.append(("file", e.name, e.source_file, Path(e.source_file).read_text()))
+            else:
+                specs.append(("library", e.name))
+        return (_rebuild_model, (tuple(specs), dict(self.values)))
+
     def __repr__(self):
+        if self.values:
+            return f"Model({[e.name for e in self.effects]!r}, values={self.values!r})"
         return f"Model({[e.name for e in self.effects]!r})"
 
     @property
@@ -254,6 +327,14 @@ class Model:
                   "", "", "@_jit(inline=_lane_inline)", "def added_mass(row, theta):",
                   f"    return {' + '.join(calls['added_mass']) or '0.0'}", ""]
         return "\n".join(lines) + "\n"
+
+
+def _rebuild_model(specs, values) -> Model:
+    from penrisk.effects.user import effect_from_source
+    effects = []
+    for kind, name, *source in specs:
+        effects.append(effect_from_source(*source, name) if kind == "file" else get_effect(name))
+    return Model(effects, values)
 
 
 BASELINE = Model()

@@ -13,10 +13,11 @@ from penrisk.measurements.campaign import (
     read_soils,
     shipped_campaign_names,
     shipped_campaign_path,
+    soils_of_campaign,
     tangent_ogive_radius_m,
     write_campaign,
 )
 
 __all__ = ["read_campaign", "read_soils", "campaign_impacts", "write_campaign",
-           "shipped_campaign_path", "shipped_campaign_names", "tangent_ogive_radius_m",
+           "shipped_campaign_path", "shipped_campaign_names", "soils_of_campaign", "tangent_ogive_radius_m",
            "CampaignError", "STONES", "MEASURED", "SERIES_SIGNALS"]

@@ -631,6 +631,15 @@ def _soil_from_dataset(ds: xr.Dataset, i: int, name: str) -> Soil:
     )
 
 
+def soils_of_campaign(ds: xr.Dataset) -> dict[str, Soil]:
+    """The campaign's own soils by name, in order of first use (Cd/Cms NaN where absent)."""
+    out: dict[str, Soil] = {}
+    for i, name in enumerate(str(s) for s in ds["soil"].values):
+        if name not in out:
+            out[name] = _soil_from_dataset(ds, i, name)
+    return out
+
+
 def _finite(x) -> bool:
     return isinstance(x, (int, float)) and math.isfinite(x)
 

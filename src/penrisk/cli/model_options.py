@@ -1,0 +1,54 @@
+"""The model options every command shares: ``--effect``, ``--effect-file``, ``--model`` and
+``--set EFFECT.PARAM=VALUE`` (see :mod:`penrisk.model.options`)."""
+
+from __future__ import annotations
+
+MODEL_HELP = """\
+model (the same options in every command):
+  --effect NAME          switch a library effect on (repeatable)
+  --effect-file FILE.py  switch on every effect a user file declares (repeatable)
+  --model FILE.toml      a model file (penrisk calibrate --export-model): effects, values,
+                         fitted soils
+  --set EFFECT.PARAM=V   an effect parameter's value, e.g. --set depth_hardening.h=0.3
+"""
+
+
+def add_model_arguments(p, *, sets: bool = True, what: str = "the model") -> None:
+    """Add the model options to parser ``p`` (``sets``: also ``--set``)."""
+    p.add_argument("--effect", dest="effects", action="append", default=[], metavar="NAME",
+                   help=f"switch a library effect on in {what} (repeatable)")
+    p.add_argument("--effect-file", dest="effect_files", action="append", default=[],
+                   metavar="FILE.py", help=f"switch on, in {what}, every effect a user file "
+                   "declares (@penrisk.effect) (repeatable)")
+    p.add_argument("--model", dest="model_file", metavar="FILE.toml",
+                   help=f"{what} from a model file (penrisk calibrate --export-model)")
+    if sets:
+        p.add_argument("--set", dest="sets", action="append", default=[],
+                       metavar="EFFECT.PARAM=VALUE",
+                       help="an effect parameter's value, e.g. depth_hardening.h=0.3 (repeatable)")
+
+
+def model_from_args(args, effect_values: dict | None = None):
+    """``(Model, ModelFile or None)`` from the parsed model options.
+
+    ``effect_values``: the ``--set`` values already split off (simulate); else every
+    ``--set`` item must name an effect parameter.
+    """
+    from penrisk.config import parse_set
+    from penrisk.model import resolve_model, split_effect_values
+
+    if effect_values is None:
+        impact, effect_values = split_effect_values(parse_set(getattr(args, "sets", [])))
+        if impact:
+            from penrisk.cli import CLIError
+            key = next(iter(impact))
+            raise CLIError(f"--set {key}: this command takes effect parameters only "
+                           "(EFFECT.PARAM=VALUE, e.g. depth_hardening.h=0.3)")
+    return resolve_model(args.effects, args.effect_files, args.model_file, effect_values)
+
+
+def describe_values(model) -> str:
+    """``"h = 0.3"``-style text of the model's parameter values, for titles and logs."""
+    if not model.param_names:
+        return ""
+    return ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.param_names, model.theta))
