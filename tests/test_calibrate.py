@@ -164,9 +164,9 @@ def test_export_prior_loads_as_a_campaign_soil_class(noisy_fit, tmp_path):
     cfg = load_campaign(tmp_path / "camp.toml")
     sc = cfg.soils["fit"]
     assert sc.prior_params == ("Cd", "Cms")
-    np.testing.assert_allclose(np.exp(sc.prior_mean_log),
+    np.testing.assert_allclose(np.exp(sc.prior_mean),
                                [noisy_fit.value("wf34.Cd"), noisy_fit.value("wf34.Cms")], rtol=1e-12)
-    cov = sc.prior_chol_log @ sc.prior_chol_log.T
+    cov = sc.prior_chol @ sc.prior_chol.T
     i = noisy_fit.param_names.index("wf34.Cd")
     np.testing.assert_allclose(cov, noisy_fit.cov[i:i + 2, i:i + 2] * noisy_fit.birge_ratio ** 2,
                                rtol=1e-9)

@@ -526,54 +526,94 @@ class CalibrationResult:
             tmp.write_text(buf.getvalue(), encoding="utf-8")
         return path
 
-    def prior_toml(self, soil: str | None = None) -> str:
-        """The TOML text of :meth:`export_prior`."""
+    def covariance_table(self, names: list[str] | None = None, inflate: bool = False) -> dict:
+        """The joint covariance of ``names`` (default all fitted parameters) in the fitted
+        coordinates, as a model file's ``[covariance]`` table; ``inflate`` multiplies it by
+        the Birge ratio squared (what a campaign samples)."""
+        names = list(self.param_names if names is None else names)
+        idx = [self.param_names.index(n) for n in names]
+        cov = self.cov[np.ix_(idx, idx)] * (self.birge_ratio ** 2 if inflate else 1.0)
+        cov = 0.5 * (cov + cov.T)
+        specs = [self.specs[i] for i in idx]
+        return {"params": names, "space": [sp.space for sp in specs],
+                "lower": [float(sp.lower) for sp in specs],
+                "upper": [float(sp.upper) for sp in specs],
+                "mean": [float(self.x[i]) for i in idx], "matrix": cov.tolist(),
+                "birge_ratio": float(self.birge_ratio)}
+
+    def source_table(self) -> dict:
+        """Where a calibrated model came from: campaign, scores, cross-validation."""
+        import datetime
+        return {"campaign": self.campaign_name, "campaign_path": self.campaign_path,
+                "model": self.model_name, "score": self.score, "score_cv": self.score_cv,
+                "cv": self.cv, "birge_ratio": self.birge_ratio, "n_tests": len(self.tests),
+                "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+
+    def export_model(self, path) -> "pathlib.Path":
+        """Write the calibrated model as a model file (:mod:`penrisk.model.file`): effects
+        (user files by path and sha256), every fitted value, the fitted soils, their joint
+        covariance in the fitted coordinates, and the source with ``score_cv``."""
+        from penrisk.model import write_model_file
+        return write_model_file(
+            path, self.model,
+            soils={n: {"rho_kgm3": s.rho_kgm3, "E_Pa": s.E_Pa, "nu": s.nu, "mu": s.mu,
+                       "phi_deg": s.phi_deg, "K0": _explicit_k0(s),
+                       "cohesion_Pa": s.cohesion_Pa, "Cd": s.Cd, "Cms": s.Cms}
+                   for n, s in self.soils.items()},
+            covariance=self.covariance_table(), source=self.source_table())
+
+    def prior_toml(self, soil: str | None = None, relative_to=None) -> str:
+        """The TOML text of :meth:`export_prior` (effect file paths relative to
+        ``relative_to``, the directory the prior is written to)."""
+        import tomli_w
+
+        from penrisk.model import effect_file_refs
         soil = self._prior_soil(soil)
         s = self.soils[soil]
-        i = self.param_names.index(f"{soil}.Cd")
-        mean = [math.log(s.Cd), math.log(s.Cms)]
-        cov = self.cov[i:i + 2, i:i + 2] * self.birge_ratio ** 2
-        cov = 0.5 * (cov + cov.T)
+        effect_names = self.param_names[2 * len(self.soils):]
+        cov = self.covariance_table([f"{soil}.Cd", f"{soil}.Cms"] + effect_names, inflate=True)
         src = (f"penrisk calibrate on campaign {self.campaign_name} ({self.campaign_path}); "
                f"model {self.model_name}; soil {soil}; score {self.score:.3g}, "
-               f"score_cv {self.score_cv:.3g} ({self.cv}); covariance of (log Cd, log Cms) "
-               f"x {self.birge_ratio ** 2:.3g} (Birge ratio squared)")
-        lines = ["# Calibrated soil class for a Monte Carlo campaign ([soils.NAME] prior = \"this.toml\").",
-                 "# Cd and Cms are sampled jointly log-normal: (log Cd, log Cms) ~ N(mean_log, cov_log),",
-                 "# so a sample is never negative.  Written by penrisk calibrate --export-prior."]
-        if self.model.effects:
-            lines.append(f"# Fitted with effects switched on ({self.model_name}: "
-                         + ", ".join(f"{n} = {v:.6g}" for n, v in
-                                     zip(self.param_names[2 * len(self.soils):], self.theta))
-                         + "); these Cd, Cms belong with them.")
-        lines += ["", "[soil]", f"rho_kgm3 = {s.rho_kgm3!r}", f"E_Pa = {s.E_Pa!r}",
-                  f"nu = {s.nu!r}", f"mu = {s.mu!r}"]
+               f"score_cv {self.score_cv:.3g} ({self.cv}); covariance x "
+               f"{self.birge_ratio ** 2:.3g} (Birge ratio squared)")
+        soil_t = {"rho_kgm3": s.rho_kgm3, "E_Pa": s.E_Pa, "nu": s.nu, "mu": s.mu}
         if s.phi_deg is not None:
-            lines.append(f"phi_deg = {s.phi_deg!r}")
-            if s.K0 is not None and abs(s.K0 - (1 - math.sin(math.radians(s.phi_deg)))) > 1e-15:
-                lines.append(f"K0 = {float(s.K0)!r}")
-        else:
-            lines.append(f"K0 = {float(s.k0)!r}")
-        lines += ["", "[prior]", 'params = ["Cd", "Cms"]',
-                  f"mean_log = [{float(mean[0])!r}, {float(mean[1])!r}]",
-                  f"cov_log = [[{float(cov[0, 0])!r}, {float(cov[0, 1])!r}], "
-                  f"[{float(cov[1, 0])!r}, {float(cov[1, 1])!r}]]",
-                  f"source = {_toml_str(src)}", ""]
-        return "\n".join(lines)
+            soil_t["phi_deg"] = s.phi_deg
+        if _explicit_k0(s) is not None:
+            soil_t["K0"] = _explicit_k0(s)
+        doc = {}
+        if self.model.effects:
+            doc["model"] = {"effects": self.effects,
+                            "effect_files": effect_file_refs(self.model, relative_to)}
+        doc["soil"] = soil_t
+        doc["prior"] = {"params": ["Cd", "Cms"] + effect_names, "space": cov["space"],
+                        "lower": cov["lower"], "upper": cov["upper"], "mean": cov["mean"],
+                        "cov": cov["matrix"], "source": src}
+        head = ("# Calibrated soil class for a Monte Carlo campaign ([soils.NAME] prior = \"this.toml\").\n"
+                "# (log Cd, log Cms) and the effect parameters are sampled jointly normal in the\n"
+                "# coordinates of the fit (log p, or (p - lower) / (upper - lower)), truncated to\n"
+                "# [lower, upper], so a sample is never negative nor outside its bounds.\n"
+                "# Written by penrisk calibrate --export-prior.\n")
+        if self.model.effects:
+            head += (f"# Fitted with effects switched on ({self.model_name}); a campaign using "
+                     "this prior switches them on.\n")
+        return head + "\n" + tomli_w.dumps(json_safe(doc))
 
     def export_prior(self, path, soil: str | None = None) -> "pathlib.Path":
         """Write one soil as a calibrated soil class for a Monte Carlo campaign (TOML).
 
         ``[soil]`` holds the soil's fixed fields, ``[prior]`` the fitted ``(log Cd, log
-        Cms)`` mean and covariance (the covariance inflated by the Birge ratio squared,
-        ``max(1, score)^2``), read by :func:`penrisk.campaign.config.load_campaign` for a
-        ``[soils.NAME] prior = "FILE.toml"`` class.
+        Cms)`` and every effect parameter, jointly: mean and covariance in the fitted
+        coordinates (the covariance inflated by the Birge ratio squared, ``max(1,
+        score)^2``), and ``[model]`` the effects they belong to; read by
+        :func:`penrisk.campaign.config.load_campaign` for a ``[soils.NAME] prior =
+        "FILE.toml"`` class.
         """
         import pathlib
 
         from penrisk.io.files import atomic_path
-        text = self.prior_toml(soil)
         path = pathlib.Path(path)
+        text = self.prior_toml(soil, relative_to=path.resolve().parent)
         with atomic_path(path) as tmp:
             tmp.write_text(text, encoding="utf-8")
         return path
@@ -592,8 +632,12 @@ class CalibrationResult:
         return soil
 
 
-def _toml_str(s: str) -> str:
-    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+def _explicit_k0(s: Soil) -> float | None:
+    """K0 where it is not Jaky's ``1 - sin(phi)`` of the soil's phi (else None: it follows phi)."""
+    if s.phi_deg is not None and (s.K0 is None or
+                                  abs(s.K0 - (1 - math.sin(math.radians(s.phi_deg)))) <= 1e-15):
+        return None
+    return float(s.k0)
 
 
 def _g(x, signed=False) -> str:
@@ -719,7 +763,8 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
                                            Cms=float(values[2 * k + 1]),
                                            source=f"calibrated on {ds.attrs.get('campaign_name', '?')}")
                     for k, n in enumerate(soil_names)}
-    theta_fit = [float(v) for v in values[2 * len(soil_names):]]
+    theta_fit = [float(min(max(v, lo), hi)) for v, (lo, hi) in
+                 zip(values[2 * len(soil_names):], model.param_bounds)]
 
     # RMSEs over every measured sample (not only those the fit used)
     if max_trace_points is not None and ev.trace_tests:
@@ -753,7 +798,8 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
     dts = ev.base_rows[:, DT]
     result = CalibrationResult(
         campaign_name=str(ds.attrs.get("campaign_name", "")),
-        campaign_path=ds.attrs.get("campaign_path"), model=model, param_names=names,
+        campaign_path=ds.attrs.get("campaign_path"),
+        model=model.with_values(dict(zip(model.param_names, theta_fit))), param_names=names,
         specs=specs, x=x, x_initial=x_prior, cov=cov, params=params, soils=fitted_soils,
         theta=theta_fit, rmse=rmse_fit, rmse_n=rmse_n, rmse_initial=rmse_init,
         rmse_cv=rmse_cv, score=score, score_initial=score_init, score_cv=score_cv,

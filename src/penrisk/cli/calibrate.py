@@ -18,10 +18,20 @@ residual of every test, the RMSE per measured quantity before and after, the sco
 weighted RMS of residual/sigma: 1 = fit at the noise level) and its cross-validated value
 (--cv loo: leave one test out; --cv K: K folds; --cv none).
 
+--export-model writes the whole calibrated model (effects, user files by path and sha256,
+fitted values of every parameter, their joint covariance in the fitted coordinates, the
+campaign, score and score_cv): `--model FILE` in simulate, compare, calibrate, diagnose
+and run, or [model] file = "FILE" in a campaign, reads it back.
 --export-soils writes the fitted coefficients as a soils.csv for `penrisk compare`;
 --export-prior writes a soil class for a Monte Carlo campaign ([soils.NAME] prior =
-"FILE.toml"): the fitted (log Cd, log Cms) and their covariance, so that a sample is never
-negative and what the drop tests leave uncertain is carried into the landing risk.
+"FILE.toml"): the fitted (log Cd, log Cms) and every effect parameter, jointly, with
+their covariance (inflated by the Birge ratio squared where the fit is poor), so that a
+sample is never negative nor outside its bounds and what the drop tests leave uncertain
+is carried into the landing risk.  A campaign using it switches its effects on.
+
+The model to fit is named as in every command: --effect, --effect-file, --model, and
+--set EFFECT.PARAM=VALUE; its values (and a model file's fitted soils) are where the fit
+starts.
 
 CAMPAIGN_DIR is a campaign directory or the name of a shipped campaign.
 
@@ -30,18 +40,19 @@ examples:
   penrisk calibrate paper-table5 --effect depth_hardening --json cal.json --plot cal.png
   penrisk calibrate my-tests/ --effect-file crust.py --export-soils fitted/soils.csv
   penrisk calibrate my-tests/ --export-prior wf34.toml --prior-soil wf34
+  penrisk calibrate my-tests/ --effect depth_hardening --export-model model.toml
 """
 
 
 def configure(p):
     p.add_argument("campaign", metavar="CAMPAIGN_DIR",
                    help="campaign directory, or the name of a shipped campaign")
-    p.add_argument("--effect", dest="effects", action="append", default=[], metavar="NAME",
-                   help="switch a library effect on and fit its parameters (repeatable)")
-    p.add_argument("--effect-file", dest="effect_files", action="append", default=[],
-                   metavar="FILE.py", help="switch on every effect a user file declares "
-                   "(@penrisk.effect) and fit its parameters (repeatable)")
+    from penrisk.cli.model_options import add_model_arguments
+    add_model_arguments(p, what="the model to fit (its values are where the fit starts)")
     add_common(p)
+    p.add_argument("--export-model", metavar="FILE.toml",
+                   help="write the calibrated model: effects, fitted values, fitted soils, "
+                        "their joint covariance and the source (read by --model FILE)")
     p.add_argument("--export-soils", metavar="FILE.csv",
                    help="write the fitted soils as a soils.csv (for penrisk compare)")
     p.add_argument("--export-prior", metavar="FILE.toml",
@@ -77,22 +88,12 @@ def parse_cv(text):
     return k
 
 
-def load_effects(names, files):
-    """Effect objects: library names (did-you-mean on a typo) and every effect of each file."""
-    from penrisk.effects.registry import get_effect
-    from penrisk.effects.user import load_effects_file
-    effects = [get_effect(n) for n in names]
-    for f in files:
-        effects += load_effects_file(f)
-    return effects
-
-
 def run(args) -> int:
     from penrisk.calibration import calibrate, plot_calibration
     from penrisk.cli import CLIError
     from penrisk.cli.compare import resolve_campaign
-    from penrisk.effects.registry import Model
     from penrisk.cli import check_outputs
+    from penrisk.cli.model_options import model_from_args
     from penrisk.io.files import write_json
     from penrisk.measurements import read_campaign
 
@@ -100,10 +101,15 @@ def run(args) -> int:
         raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
     cv = parse_cv(args.cv)
     path = resolve_campaign(args.campaign)
-    check_outputs(args.json, args.export_soils, args.export_prior, plot=args.plot)
+    check_outputs(args.json, args.export_soils, args.export_prior, args.export_model,
+                  plot=args.plot)
     if args.prior_soil and not args.export_prior:
         raise CLIError("--prior-soil names the soil for --export-prior; give --export-prior FILE.toml")
-    model = Model(load_effects(args.effects, args.effect_files))
+    model, model_file = model_from_args(args)
+    start = dict(model.values)
+    if model_file is not None:
+        for soil, coeffs in model_file.soils.items():
+            start.update({f"{soil}.Cd": coeffs["Cd"], f"{soil}.Cms": coeffs["Cms"]})
     ds = read_campaign(path)
     if args.export_prior:
         soils = list(dict.fromkeys(str(s) for s in ds["soil"].values))
@@ -114,7 +120,7 @@ def run(args) -> int:
             from penrisk._util import did_you_mean
             raise CLIError(f"--prior-soil {args.prior_soil!r} is not a soil of the campaign"
                            f"{did_you_mean(args.prior_soil, soils)}; its soils: {', '.join(soils)}")
-    result = calibrate(ds, model, cv=cv, dt_s=args.dt)
+    result = calibrate(ds, model, cv=cv, dt_s=args.dt, start=start)
     print(result.table())
     written = []
     if args.json:
@@ -131,6 +137,10 @@ def run(args) -> int:
                               f"{n} = {v:.6g}" for n, v in zip(
                                   result.param_names[2 * len(result.soils):], result.theta)) + ")"
                           if result.theta else ""))
+    if args.export_model:
+        result.export_model(args.export_model)
+        written.append(f"calibrated model written to {args.export_model} (use it with "
+                       f"--model {args.export_model})")
     if args.export_prior:
         result.export_prior(args.export_prior, args.prior_soil)
         written.append(f"prior for soil {args.prior_soil or next(iter(result.soils))} written "
