@@ -40,6 +40,19 @@ success criteria, the uncertain inputs as distributions, the soil classes, the t
     [design]                  # optional grid over design choices
     "limiter.f_lim_N" = [20000.0, 24500.0, 30000.0]
 
+    [model]                   # optional: effects beyond the baseline (penrisk.model)
+    effects = ["depth_hardening"]          # library effects
+    effect_files = ["crust.py"]            # user effects: all a file declares (path relative to this config)
+    file = "model.toml"                    # or a whole model from calibrate --export-model
+    "crust.F" = 1885.0                     # any effect parameter: a number or a distribution
+    "crust.t" = {dist = "uniform", low = 0.04, high = 0.06}
+
+A soil class may set effect parameters of its own by the same dotted names (hardening
+belongs to a soil), or carry them in its calibrated ``prior``; a prior's effects are
+switched on.  An effect parameter takes, lowest first: its declared initial value, the
+model file's value, the ``[model]`` table's, the soil class's (or its prior's).
+Distributions of effect parameters must stay inside the bounds the effect declares.
+
 Every error names the file and the key, and suggests the closest valid key.
 """
 
@@ -56,6 +69,7 @@ import numpy as np
 
 from penrisk._util import did_you_mean, read_toml
 from penrisk.campaign.distributions import Distribution, DistributionError, parse_distribution, support
+from penrisk.effects.registry import Model, get_effect
 from penrisk.errors import InputError
 from penrisk.parameters import LoadLimiter, Probe, Soil, Solver
 from penrisk.presets import PROBES, SOILS
@@ -78,7 +92,8 @@ CAMPAIGN_KEYS = ("name", "description", "samples", "seed", "sampler", "chunk_siz
 SUCCESS_KEYS = ("depth_min_m", "depth_max_m", "payload_max_g", "no_bottoming")
 TERRAIN_KEYS = ("soils", "rock_abundance", "description")
 TOP_KEYS = ("campaign", "probe", "limiter", "impact", "solver", "success", "soils", "terrains",
-            "design")
+            "design", "model")
+MODEL_KEYS = ("effects", "effect_files", "file")
 
 # Physical ranges an input's distribution must stay inside: (low, high, inclusive low).
 _RANGES = {
@@ -92,19 +107,51 @@ _RANGES = {
 
 @dataclass
 class SoilClass:
-    """A soil class: fixed base values plus distributions, or a calibrated prior."""
+    """A soil class: fixed base values plus distributions, or a calibrated prior.
+
+    A prior samples ``prior_params`` (``Cd``, ``Cms`` and effect parameters
+    ``effect.param``) jointly normal in the coordinates of the fit (``prior_space``: ``log``
+    is ``ln p``, ``linear`` is ``(p - lower) / (upper - lower)``) with mean ``prior_mean``
+    and Cholesky factor ``prior_chol``, truncated to ``prior_bounds`` (physical values).
+    ``effect_dists`` are the class's own effect parameters (fixed or distributions).
+    """
 
     name: str
     base: Soil
     dists: dict[str, Distribution] = field(default_factory=dict)
     prior_params: tuple[str, ...] = ()
-    prior_mean_log: np.ndarray | None = None
-    prior_chol_log: np.ndarray | None = None
+    prior_mean: np.ndarray | None = None
+    prior_chol: np.ndarray | None = None
     prior_source: str = ""
+    prior_space: tuple[str, ...] = ()
+    prior_bounds: tuple[tuple[float, float], ...] = ()
+    effect_dists: dict[str, Distribution] = field(default_factory=dict)
 
     @property
     def sampled(self) -> list[str]:
-        return [k for k, d in self.dists.items() if not d.is_fixed] + list(self.prior_params)
+        return ([k for k, d in self.dists.items() if not d.is_fixed]
+                + [k for k, d in self.effect_dists.items() if not d.is_fixed]
+                + list(self.prior_params))
+
+    def prior_sample(self, u: np.ndarray) -> np.ndarray:
+        """Physical values ``(n, len(prior_params))`` of the prior at unit-cube rows ``u``."""
+        from penrisk.campaign.distributions import correlated_truncated_normal
+        lo = np.array([_to_x(sp, b[0], b) for sp, b in zip(self.prior_space, self.prior_bounds)])
+        hi = np.array([_to_x(sp, b[1], b) for sp, b in zip(self.prior_space, self.prior_bounds)])
+        x = correlated_truncated_normal(u, self.prior_mean, self.prior_chol, lo, hi)
+        out = np.empty_like(x)
+        for j, (sp, (a, b)) in enumerate(zip(self.prior_space, self.prior_bounds)):
+            out[:, j] = np.exp(x[:, j]) if sp == "log" else a + x[:, j] * (b - a)
+            out[:, j] = np.clip(out[:, j], a, b)  # exp/log round-off at a bound
+        return out
+
+
+def _to_x(space: str, p: float, bounds) -> float:
+    """A physical value in the fitted coordinate (``log``: ln p; ``linear``: range-scaled)."""
+    if space == "log":
+        return math.log(p) if p > 0 else -math.inf
+    a, b = bounds
+    return (p - a) / (b - a)
 
 
 @dataclass
@@ -144,10 +191,26 @@ class CampaignConfig:
     soils: dict[str, SoilClass]
     terrains: dict[str, Terrain]
     design: dict[str, list[float]]
+    model: Model = field(default_factory=Model)
+    """The effects switched on, with their fixed values (the baseline: none)."""
+    model_dists: dict[str, Distribution] = field(default_factory=dict)
+    """Effect parameters sampled for every soil class (``[model]`` distributions)."""
+    depends: tuple[tuple[str, str], ...] = ()
+    """``(path, sha256)`` of every file the result depends on besides the config itself:
+    priors, the model file, user effect files."""
+    overrides: str = ""
+    """What the command line changed in the model (``--effect``, ``--set``, ...)."""
 
     @property
     def hash(self) -> str:
-        return hashlib.sha256(self.text.encode()).hexdigest()
+        """Of the config's text and of everything else its result depends on: a resumed
+        run refuses to mix results of an edited prior or effect file."""
+        h = hashlib.sha256(self.text.encode())
+        if self.depends or self.overrides:
+            for path, digest in self.depends:
+                h.update(f"\0{path}\0{digest}".encode())
+            h.update(f"\0overrides\0{self.overrides}".encode())
+        return h.hexdigest()
 
     @property
     def designs(self) -> list[dict[str, float]]:
@@ -166,15 +229,42 @@ class CampaignConfig:
                                    seed=self.seed if seed is None else seed)
 
 
-def load_campaign(path: str | Path) -> CampaignConfig:
-    """Read and validate a campaign TOML file; raise :class:`CampaignConfigError`."""
+def load_campaign(path: str | Path, *, effects=(), effect_files=(), model_file=None,
+                  values=None) -> CampaignConfig:
+    """Read and validate a campaign TOML file; raise :class:`CampaignConfigError`.
+
+    The keywords change the ``[model]`` table as the command line's ``--effect``,
+    ``--effect-file``, ``--model`` and ``--set EFFECT.PARAM=VALUE`` do: effects and effect
+    files are added, ``model_file`` replaces ``[model] file``, and ``values`` replace the
+    table's values or distributions (a soil class's own still take precedence for its
+    rows).  Paths given here are relative to the working directory.
+    """
+    import json
     path = Path(path)
     data = read_toml(path, CampaignConfigError, "campaign config")
     text = path.read_text()
+    overrides = ""
+    if effects or effect_files or model_file or values:
+        table = data.get("model", {})
+        if not isinstance(table, dict):
+            raise CampaignConfigError(f"{path}: [model] must be a table, got {table!r}")
+        table = dict(table)
+        table["effects"] = list(table.get("effects", [])) + [str(e) for e in effects]
+        table["effect_files"] = list(table.get("effect_files", [])) + [
+            str(Path(f).resolve()) for f in effect_files]
+        if model_file is not None:
+            table["file"] = str(Path(model_file).resolve())
+        table.update(values or {})
+        data = {**data, "model": table}
+        overrides = json.dumps({"effects": [str(e) for e in effects],
+                                "effect_files": [str(f) for f in effect_files],
+                                "model": None if model_file is None else str(model_file),
+                                "values": dict(values or {})}, sort_keys=True)
     try:
-        return _parse(path, text, data)
-    except (CampaignConfigError, DistributionError) as exc:
-        raise CampaignConfigError(f"{path}: {exc}") from None
+        return _parse(path, text, data, overrides)
+    except InputError as exc:  # config, distribution, effect or model-file errors
+        msg = str(exc)
+        raise CampaignConfigError(msg if msg.startswith(f"{path}:") else f"{path}: {msg}") from None
 
 
 def _keys(table, valid, where):
@@ -217,7 +307,7 @@ def _dist(spec, name, where):
     return d
 
 
-def _parse(path: Path, text: str, data: dict) -> CampaignConfig:
+def _parse(path: Path, text: str, data: dict, overrides: str = "") -> CampaignConfig:
     _keys(data, TOP_KEYS, "top level")
     camp = data.get("campaign", {})
     _keys(camp, CAMPAIGN_KEYS, "campaign")
@@ -289,7 +379,19 @@ def _parse(path: Path, text: str, data: dict) -> CampaignConfig:
     soils_t = _require(data, "soils", "top level") if "soils" in data else None
     if not soils_t:
         raise CampaignConfigError("missing table [soils.NAME]: define at least one soil class")
-    soils = {n: _soil_class(n, t, path) for n, t in soils_t.items()}
+    effects, file_values, depends, model_file = _model_effects(data.get("model", {}), path)
+    soils, prior_effects = {}, []
+    for n, t in soils_t.items():
+        soils[n], found, deps = _soil_class(n, t, path, model_file)
+        prior_effects += found
+        depends += deps
+    model, model_dists = _model(data.get("model", {}), effects, prior_effects, file_values)
+    for sc in soils.values():
+        sc.effect_dists = _effect_dists(model, sc.effect_dists, f"soils.{sc.name}")
+        twice = set(sc.effect_dists) & set(sc.prior_params)
+        if twice:
+            raise CampaignConfigError(f"soils.{sc.name}.{sorted(twice)[0]} is set both in the soil "
+                                      f"class and by its prior {sc.prior_source}: give it in one place")
 
     # ---- terrains
     terr_t = data.get("terrains")
@@ -349,18 +451,127 @@ def _parse(path: Path, text: str, data: dict) -> CampaignConfig:
                          samples=samples, seed=seed, sampler=sampler, chunk_size=chunk_size,
                          replicates=replicates, rock_min_diameter_m=rock_min, probe=probe,
                          solver=solver, inputs=inputs, success=success, soils=soils,
-                         terrains=terrains, design=design)
+                         terrains=terrains, design=design, model=model,
+                         model_dists=model_dists, depends=tuple(dict.fromkeys(depends)),
+                         overrides=overrides)
     _check_probe(cfg)
     return cfg
 
 
-def _soil_class(name: str, t: dict, path: Path) -> SoilClass:
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _model_effects(table, path: Path):
+    """The effects named by ``[model]`` (file, names, effect files), the model file's
+    values, and the files they depend on."""
+    from penrisk.effects.registry import get_effect
+    from penrisk.effects.user import load_effects_file
+    from penrisk.model import read_model_file
+
+    if not isinstance(table, dict):
+        raise CampaignConfigError(f"[model] must be a table, got {table!r}")
+    for k in table:
+        if k not in MODEL_KEYS and "." not in k:
+            raise CampaignConfigError(f"unknown key model.{k}{did_you_mean(k, MODEL_KEYS)}; [model] "
+                                      f"takes {', '.join(MODEL_KEYS)} and effect parameters "
+                                      "\"EFFECT.PARAM\" = value")
+    effects, values, depends, mf = [], {}, [], None
+    if "file" in table:
+        mpath = path.parent / str(table["file"])
+        mf = read_model_file(mpath)
+        effects += list(mf.model.effects)
+        values.update(mf.model.values)
+        depends.append((str(mpath.resolve()), _sha256(mpath)))
+        depends += [(e.source_file, _sha256(Path(e.source_file))) for e in mf.model.effects
+                    if e.source_file]
+    names = table.get("effects", [])
+    if isinstance(names, str) or not isinstance(names, list) or \
+            not all(isinstance(n, str) for n in names):
+        raise CampaignConfigError(f"model.effects = {names!r} must be a list of effect names, "
+                                  "e.g. [\"depth_hardening\"]")
+    effects += [get_effect(n) for n in names]
+    files = table.get("effect_files", [])
+    if isinstance(files, str) or not isinstance(files, list):
+        raise CampaignConfigError(f"model.effect_files = {files!r} must be a list of paths, "
+                                  "e.g. [\"crust.py\"]")
+    for f in files:
+        fpath = (path.parent / str(f)).resolve()
+        effects += load_effects_file(fpath)
+        depends.append((str(fpath), _sha256(fpath)))
+    return effects, values, depends, mf
+
+
+def _model(table, effects, prior_effects, file_values):
+    """The campaign's model (effects once each, fixed values) and its sampled parameters."""
+    chosen, seen = [], set()
+    for e in list(effects) + list(prior_effects):
+        if e.name not in seen:
+            seen.add(e.name)
+            chosen.append(e)
+    model = Model(chosen, file_values)
+    raw = {k: v for k, v in table.items() if "." in k}
+    dists = _effect_dists(model, {k: v for k, v in raw.items()}, "model")
+    fixed = {k: d.params["value"] for k, d in dists.items() if d.is_fixed}
+    return model.with_values(fixed), {k: d for k, d in dists.items() if not d.is_fixed}
+
+
+def _effect_dists(model: Model, raw: dict, where: str) -> dict[str, Distribution]:
+    """Effect parameters (numbers or distributions) checked against the model: known, and
+    inside the bounds the effect declares."""
+    out = {}
+    bounds = dict(zip(model.param_names, model.param_bounds))
+    for key, spec in raw.items():
+        if isinstance(spec, Distribution):
+            d = spec
+        else:
+            if key not in bounds:
+                raise CampaignConfigError(f"{where}.{key}: {model.unknown_parameter_message(key)}")
+            d = parse_distribution(spec, f"{where}.{key}")
+        lo, hi = bounds[key]
+        if d.is_fixed:
+            try:
+                model.check_value(key, d.params["value"])
+            except InputError as exc:
+                raise CampaignConfigError(f"{where}.{key}: {exc}") from None
+        else:
+            if not (math.isfinite(lo) and math.isfinite(hi)):
+                raise CampaignConfigError(
+                    f"{where}.{key} = {d.describe()}: effect parameter {key} declares no finite "
+                    f"bounds ([{lo:g}, {hi:g}]), so a distribution could give values the effect "
+                    "was never meant for; give a number, or declare (initial, lower, upper)")
+            a, b = support(d)
+            if a < lo or b > hi:
+                raise CampaignConfigError(
+                    f"{where}.{key} = {d.describe()} can give values outside the declared bounds "
+                    f"[{lo:g}, {hi:g}] of {key}; use a truncated or bounded distribution")
+        out[key] = d
+    return out
+
+
+def _soil_class(name: str, t: dict, path: Path, model_file=None):
+    """A soil class, the effects its prior switches on, and the files it depends on.
+
+    Its effect parameters (dotted keys) stay raw here: they are checked once the whole
+    model is known."""
     where = f"soils.{name}"
     if not isinstance(t, dict):
         raise CampaignConfigError(f"[{where}] must be a table")
+    raw_effect = {k: v for k, v in t.items() if "." in k}
+    t = {k: v for k, v in t.items() if "." not in k}
+    if "calibrated" in t:
+        _keys(t, ("calibrated", "description"), where)
+        sc = _calibrated_class(name, str(t["calibrated"]), model_file, where)
+        sc.effect_dists = raw_effect
+        return sc, [], []
     if "prior" in t:
         _keys(t, ("prior", "description"), where)
-        return _prior_class(name, path.parent / str(t["prior"]), where)
+        prior_path = path.parent / str(t["prior"])
+        sc, effects = _prior_class(name, prior_path, where)
+        sc.effect_dists = raw_effect
+        deps = [(str(prior_path.resolve()), _sha256(prior_path))]
+        deps += [(e.source_file, _sha256(Path(e.source_file))) for e in effects if e.source_file]
+        return sc, effects, deps
     _keys(t, ("preset", "description") + SOIL_KEYS, where)
     preset = t.get("preset")
     if preset is None:
@@ -371,43 +582,111 @@ def _soil_class(name: str, t: dict, path: Path) -> SoilClass:
                                   f"shipped soils: {', '.join(SOILS)}")
     dists = {k: _dist(v, k, f"{where}.{k}") for k, v in t.items() if k in SOIL_KEYS}
     base = SOILS[preset]
-    return SoilClass(name, dataclasses.replace(base, name=name), dists)
+    return SoilClass(name, dataclasses.replace(base, name=name), dists,
+                     effect_dists=raw_effect), [], []
 
 
-def _prior_class(name: str, prior_path: Path, where: str) -> SoilClass:
-    """A soil class from ``calibrate --export-prior``: fitted values and covariance in log space."""
-    try:
-        d = read_toml(prior_path, CampaignConfigError, "file")
-    except CampaignConfigError as exc:
-        raise CampaignConfigError(f"{where}.prior: {exc}") from None
+def _prior_class(name: str, prior_path: Path, where: str):
+    """A soil class from ``calibrate --export-prior``, and the effects its prior carries.
+
+    The prior is ``[prior] params, space, lower, upper, mean, cov`` (in the coordinates of
+    the fit), or, as written before effect parameters could be carried, ``params``,
+    ``mean_log`` and ``cov_log`` (Cd and Cms in log space, unbounded)."""
+    from penrisk.calibration.fit import CD_BOUNDS, CMS_BOUNDS
+    from penrisk.model.file import load_effect_files
+
+    d = read_toml(prior_path, CampaignConfigError, f"{where}.prior: file")
     try:
         soil_t, prior = d["soil"], d["prior"]
-        params = tuple(prior["params"])
-        mean = np.asarray(prior["mean_log"], dtype=float)
-        cov = np.asarray(prior["cov_log"], dtype=float)
+        params = tuple(str(p) for p in prior["params"])
+        if "mean_log" in prior:
+            mean = np.asarray(prior["mean_log"], dtype=float)
+            cov = np.asarray(prior["cov_log"], dtype=float)
+            space = ("log",) * len(params)
+            bounds = ((0.0, math.inf),) * len(params)
+        else:
+            mean = np.asarray(prior["mean"], dtype=float)
+            cov = np.asarray(prior["cov"], dtype=float)
+            space = tuple(str(x) for x in prior["space"])
+            bounds = tuple((float(a), float(b)) for a, b in zip(prior["lower"], prior["upper"]))
     except (KeyError, TypeError, ValueError) as exc:
         raise CampaignConfigError(f"{where}.prior: {prior_path} lacks [soil] or [prior] with params, "
-                                  f"mean_log, cov_log ({exc})") from None
-    bad = [p for p in params if p not in ("Cd", "Cms")]
+                                  f"space, lower, upper, mean and cov ({exc})") from None
+    n = len(params)
+    if mean.shape != (n,) or cov.shape != (n, n) or len(space) != n or len(bounds) != n:
+        raise CampaignConfigError(f"{where}.prior: {prior_path}: mean, space, lower and upper must "
+                                  f"have {n} entries and cov be {n}x{n} (one per params)")
+    if any(sp not in ("log", "linear") for sp in space):
+        raise CampaignConfigError(f"{where}.prior: {prior_path}: each space is \"log\" or \"linear\"")
+    mtab = d.get("model", {})
+    try:
+        effects = load_effect_files(mtab.get("effect_files", []), prior_path.parent,
+                                    f"{where}.prior {prior_path}")
+        user = {e.name: e for e in effects}
+        effects = [user.get(e) or get_effect(e) for e in mtab.get("effects", [])]
+    except InputError as exc:
+        raise CampaignConfigError(f"{where}.prior: {exc}") from None
+    effect_params = {f"{e.name}.{p}" for e in effects for p in e.params}
+    bad = [p for p in params if p not in ("Cd", "Cms") and p not in effect_params]
     if bad:
-        raise CampaignConfigError(f"{where}.prior: {prior_path}: can only sample Cd and Cms, got {bad}")
-    if mean.shape != (len(params),) or cov.shape != (len(params), len(params)):
-        raise CampaignConfigError(f"{where}.prior: {prior_path}: mean_log must have {len(params)} "
-                                  f"values and cov_log be {len(params)}x{len(params)}")
+        raise CampaignConfigError(f"{where}.prior: {prior_path}: can sample Cd, Cms and the "
+                                  f"parameters of the effects in its [model] table, got {bad}")
     try:
         chol = np.linalg.cholesky(cov)
     except np.linalg.LinAlgError:
-        raise CampaignConfigError(f"{where}.prior: {prior_path}: cov_log is not positive definite") from None
+        raise CampaignConfigError(f"{where}.prior: {prior_path}: its covariance is not positive "
+                                  "definite") from None
     fields = {k: soil_t[k] for k in soil_t if k in SOIL_KEYS}
+    centre = {p: (math.exp(m) if sp == "log" else b[0] + m * (b[1] - b[0]))
+              for p, m, sp, b in zip(params, mean, space, bounds)}
     try:
-        base = Soil(name=name, Cd=float(np.exp(mean[params.index("Cd")])) if "Cd" in params else float(fields.pop("Cd")),
-                    Cms=float(np.exp(mean[params.index("Cms")])) if "Cms" in params else float(fields.pop("Cms")),
+        base = Soil(name=name, Cd=float(centre["Cd"]) if "Cd" in params else float(fields.pop("Cd")),
+                    Cms=float(centre["Cms"]) if "Cms" in params else float(fields.pop("Cms")),
                     **{k: float(v) for k, v in fields.items() if k not in ("Cd", "Cms")},
                     source=f"calibrated prior {prior_path}")
         base.validate(where)
     except (TypeError, KeyError, ValueError) as exc:
         raise CampaignConfigError(f"{where}.prior: {prior_path}: [soil] {exc}") from None
-    return SoilClass(name, base, {}, params, mean, chol, str(prior_path))
+    return SoilClass(name, base, {}, params, mean, chol, str(prior_path), space, bounds), effects
+
+
+def _calibrated_class(name: str, soil: str, mf, where: str) -> SoilClass:
+    """A soil class that samples a calibrated soil of the model file: its (log Cd, log
+    Cms) and every effect parameter jointly, from the file's covariance inflated by the
+    Birge ratio squared, truncated to the bounds of the fit."""
+    if mf is None:
+        raise CampaignConfigError(f"{where}.calibrated = {soil!r} needs a model file: [model] "
+                                  "file = \"model.toml\", or --model FILE.toml")
+    if soil not in mf.soils:
+        raise CampaignConfigError(f"{where}.calibrated = {soil!r}: model file {mf.path} has no "
+                                  f"soil {soil!r}{did_you_mean(soil, mf.soils)}; its soils: "
+                                  f"{', '.join(mf.soils) or '(none)'}")
+    cov = mf.covariance
+    if cov is None:
+        raise CampaignConfigError(f"{where}.calibrated: model file {mf.path} has no [covariance] "
+                                  "to sample from; export it with penrisk calibrate --export-model")
+    fields = mf.soils[soil]
+    missing = [k for k in ("rho_kgm3", "E_Pa", "nu", "mu") if k not in fields]
+    if missing:
+        raise CampaignConfigError(f"{where}.calibrated: model file {mf.path}, [soils.{soil}] lacks "
+                                  f"{', '.join(missing)}; export the model again with this penrisk")
+    effect_params = list(mf.model.param_names)
+    names = [f"{soil}.Cd", f"{soil}.Cms"] + [p for p in effect_params if p in cov["params"]]
+    idx = [cov["params"].index(n) for n in names]
+    matrix = np.asarray(cov["matrix"], dtype=float)[np.ix_(idx, idx)]
+    matrix = 0.5 * (matrix + matrix.T) * max(1.0, float(cov.get("birge_ratio", 1.0))) ** 2
+    try:
+        chol = np.linalg.cholesky(matrix)
+    except np.linalg.LinAlgError:
+        raise CampaignConfigError(f"{where}.calibrated: the covariance of {', '.join(names)} in "
+                                  f"{mf.path} is not positive definite") from None
+    base = Soil(name=name, source=f"calibrated soil {soil} of model file {mf.path}",
+                **{k: float(v) for k, v in fields.items()})
+    base.validate(where)
+    params = ("Cd", "Cms") + tuple(names[2:])
+    return SoilClass(name, base, {}, params, np.asarray(cov["mean"], float)[idx], chol,
+                     f"{mf.path} (soil {soil})", tuple(cov["space"][i] for i in idx),
+                     tuple((float(cov["lower"][i]), float(cov["upper"][i])) for i in idx))
 
 
 def _check_probe(cfg: CampaignConfig) -> None:

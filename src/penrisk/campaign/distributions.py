@@ -146,3 +146,56 @@ def support(d: Distribution) -> tuple[float, float]:
     if d.kind == "lognormal":
         return 0.0, math.inf
     return -math.inf, math.inf
+
+
+def truncated_ndtri(u: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The standard normal truncated to ``[a, b]`` at quantile ``u`` (inverse CDF).
+
+    Where the interval lies in the upper tail (``a > 0``) the lower tail of the mirrored
+    interval is used instead, so that ``ndtr`` does not round to 1 and lose every digit.
+    """
+    u, a, b = np.broadcast_arrays(np.asarray(u, float), np.asarray(a, float), np.asarray(b, float))
+    upper = a > 0
+    lo = np.where(upper, -b, a)
+    hi = np.where(upper, -a, b)
+    p_lo, p_hi = special.ndtr(lo), special.ndtr(hi)
+    q = np.where(upper, 1.0 - u, u)
+    z = special.ndtri(p_lo + q * (p_hi - p_lo))
+    z = np.where(upper, -z, z)
+    return np.clip(z, a, b)
+
+
+def correlated_truncated_normal(u: np.ndarray, mean: np.ndarray, chol: np.ndarray,
+                                lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Correlated normal samples ``x = mean + chol @ z`` kept inside ``[lower, upper]``.
+
+    Each ``z_j`` is drawn from the standard normal truncated to the interval that keeps
+    ``x_j`` inside its bounds given ``z_1..z_{j-1}`` (the sequential conditioning of the
+    Geweke-Hajivassiliou-Keane simulator; Geweke 1991, Keane 1994).  Row ``i`` depends on
+    ``u[i]`` alone, so it is reproducible under any sampler and chunking; with infinite
+    bounds ``z = ndtri(u)`` exactly and the samples are the plain correlated normal.
+
+    Parameters
+    ----------
+    u : ``(n, k)`` uniform numbers, one column per parameter
+    mean : ``(k,)`` the mean of ``x``
+    chol : ``(k, k)`` lower-triangular Cholesky factor of the covariance of ``x``
+    lower, upper : ``(k,)`` bounds of ``x`` (may be infinite)
+
+    Returns
+    -------
+    ``(n, k)`` samples of ``x``
+    """
+    u = np.atleast_2d(np.asarray(u, float))
+    n, k = u.shape
+    z = np.empty((n, k))
+    x = np.empty((n, k))
+    for j in range(k):
+        shift = mean[j] + z[:, :j] @ chol[j, :j]
+        if np.isinf(lower[j]) and np.isinf(upper[j]):
+            z[:, j] = special.ndtri(u[:, j])
+        else:
+            z[:, j] = truncated_ndtri(u[:, j], (lower[j] - shift) / chol[j, j],
+                                      (upper[j] - shift) / chol[j, j])
+        x[:, j] = np.clip(shift + chol[j, j] * z[:, j], lower[j], upper[j])
+    return x

@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import special
 
 from penrisk.campaign.config import CampaignConfig
 from penrisk.campaign.sampling import UnitSampler
@@ -56,14 +55,19 @@ class Plan:
     def __post_init__(self):
         c = self.cfg
         self.global_inputs = sorted(k for k, d in c.inputs.items() if not d.is_fixed)
-        self.dims = list(self.global_inputs) + ["soil_class"]
+        self.model_inputs = sorted(c.model_dists)
+        self.dims = list(self.global_inputs) + [f"model.{k}" for k in self.model_inputs]
+        self.dims.append("soil_class")
         for name, sc in c.soils.items():
             self.dims += [f"soils.{name}.{p}" for p in sc.sampled]
         self.dims.append("rock")
         self.terrain_names = list(c.terrains)
         self.soil_names = list(c.soils)
         self.designs = c.designs
-        self.soil_params = sorted({p for sc in c.soils.values() for p in sc.sampled})
+        effect_params = set(c.model.param_names)
+        self.soil_params = sorted({p for sc in c.soils.values() for p in sc.sampled
+                                   if p not in effect_params})
+        self.effect_params = list(c.model.param_names)
         self.rock_fields = [RockField(t.rock_abundance, c.probe.diameter_m, c.rock_min_diameter_m)
                             for t in c.terrains.values()]
         self.sampler = UnitSampler(c.sampler, c.seed, len(self.dims), c.samples, c.n_cells,
@@ -76,7 +80,8 @@ class Plan:
     def input_variables(self) -> list[str]:
         """Sampled inputs as result variables, under their config names."""
         design = list(self.cfg.design)
-        return self.global_inputs + design + [f"soil.{p}" for p in self.soil_params]
+        return (self.global_inputs + design + [f"soil.{p}" for p in self.soil_params]
+                + self.effect_params)
 
 
 def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
@@ -144,6 +149,12 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
     soil_class = np.sum(u_class[:, None] >= cum[terrain], axis=1).astype(np.int16)
     out["soil_class"] = soil_class
     soil_cols = {k: np.empty(n) for k in ("rho_kgm3", "E_Pa", "nu", "mu", "K0", "Cd", "Cms", "phi_deg")}
+    # Effect parameters: the model's value, or its [model] distribution, for every row;
+    # a soil class's own value or prior then overrides it for that class's rows.
+    model = cfg.model
+    effect_cols = {k: np.full(n, v) for k, v in zip(model.param_names, model.theta)}
+    for k, dist in cfg.model_dists.items():
+        effect_cols[k] = dist.ppf(u[:, plan.dim(f"model.{k}")])
     for c, (sname, sc) in enumerate(cfg.soils.items()):
         rows = soil_class == c
         if not rows.any():
@@ -153,15 +164,17 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
                 "Cms": b.Cms, "phi_deg": b.phi_deg if b.phi_deg is not None else np.nan,
                 "K0": b.K0 if b.K0 is not None else np.nan}
         vals = {k: np.full(rows.sum(), float(v)) for k, v in vals.items()}
-        for p, dist in sc.dists.items():
+        for p, dist in (*sc.dists.items(), *sc.effect_dists.items()):
             vals[p] = (np.full(rows.sum(), dist.params["value"]) if dist.is_fixed
                        else dist.ppf(u[rows, plan.dim(f"soils.{sname}.{p}")]))
         if sc.prior_params:
-            z = special.ndtri(np.stack([u[rows, plan.dim(f"soils.{sname}.{p}")]
-                                        for p in sc.prior_params], axis=1))
-            logs = sc.prior_mean_log + z @ sc.prior_chol_log.T
+            drawn = sc.prior_sample(np.stack([u[rows, plan.dim(f"soils.{sname}.{p}")]
+                                              for p in sc.prior_params], axis=1))
             for j, p in enumerate(sc.prior_params):
-                vals[p] = np.exp(logs[:, j])
+                vals[p] = drawn[:, j]
+        for p in effect_cols:
+            if p in vals:
+                effect_cols[p][rows] = vals[p]
         given_k0 = sc.base.K0 is not None or "K0" in sc.dists
         if not given_k0:
             vals["K0"] = 1.0 - np.sin(np.radians(vals["phi_deg"]))
@@ -185,7 +198,7 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
     out["rock_abundance"] = np.array([cfg.terrains[t].rock_abundance for t in plan.terrain_names])[terrain]
 
     # ---- the kernel, once for the whole chunk
-    rows = rows_from_table({k: table[k] for k in INPUTS})
+    rows = rows_from_table({**{k: table[k] for k in INPUTS}, **effect_cols}, model=model)
     # A sampled soil can be stiff enough that the configured step cannot be stable for that
     # sample (the friction band, mostly): such a sample runs at half its stability limit
     # instead of stopping the campaign; the step each sample used is kept in the result.
@@ -194,8 +207,10 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
     else:
         rows[:, DT] = np.minimum(rows[:, DT], SAFETY * max_stable_dt(rows))
     out["dt_s"] = rows[:, DT].copy()
-    res, _ = run_rows(rows, t_max_s=cfg.solver.t_max_s, parallel=parallel,
+    res, _ = run_rows(rows, model=model, t_max_s=cfg.solver.t_max_s, parallel=parallel,
                       labels=[f"sample {i}" for i in idx])
+    for k, col in effect_cols.items():
+        out[k] = col
     for k in ("depth_m", "payload_peak_g", "nose_peak_g", "t_stop_s", "exposed_length_m",
               "payload_pulse_s"):
         out[k] = res[k]
@@ -258,7 +273,14 @@ def variable_attrs(plan: Plan) -> dict[str, dict]:
                                                 "timed_out": "t_max reached before stopping",
                                                 "diverged": "integration diverged"}[k],
                     "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "false true"}
+    effect_params = set(plan.effect_params)
     for name in plan.input_variables:
+        if name in effect_params:
+            # An effect declares no units for its parameters: none is written rather
+            # than a guessed one.
+            attrs[name] = {"long_name": f"effect parameter {name} (of the model "
+                                        f"{plan.cfg.model.name})"}
+            continue
         field_ = name.split(".")[-1]
         attrs[name] = {"units": UNITS.get(field_, "1"), "long_name": f"sampled input {name}"}
     return attrs

@@ -43,7 +43,28 @@ def _manifest(cfg: CampaignConfig) -> dict:
     from penrisk import __version__
     return {"config_hash": cfg.hash, "config_path": str(cfg.path), "seed": cfg.seed,
             "samples": cfg.samples, "sampler": cfg.sampler, "chunk_size": cfg.chunk_size,
-            "penrisk_version": __version__}
+            "penrisk_version": __version__,
+            "text_hash": hashlib.sha256(cfg.text.encode()).hexdigest(),
+            "depends": [list(d) for d in cfg.depends], "overrides": cfg.overrides}
+
+
+def _what_changed(old: dict, new: dict) -> str:
+    """The config's text, a file it depends on, or the command line's model options."""
+    parts = []
+    if old.get("text_hash") != new["text_hash"]:
+        parts.append("the config file's content")
+    before = dict(map(tuple, old.get("depends", [])))
+    after = dict(map(tuple, new["depends"]))
+    for path in sorted(set(before) | set(after)):
+        if path not in after:
+            parts.append(f"{path} (no longer used)")
+        elif path not in before:
+            parts.append(f"{path} (newly used)")
+        elif before[path] != after[path]:
+            parts.append(f"{path} (edited)")
+    if old.get("overrides", "") != new["overrides"]:
+        parts.append("the model options on the command line")
+    return ", ".join(parts) or "the config file's content"
 
 
 def _plan(cfg: CampaignConfig) -> Plan:
@@ -192,9 +213,8 @@ def _check_manifest(cfg: CampaignConfig, part: Path, growing: bool) -> None:
     changed = [k for k in ("config_hash", "seed", "samples", "sampler", "chunk_size")
                if old.get(k) != new[k] and not (growing and k == "samples")]
     if changed:
-        what = {"config_hash": "the config file's content"}
-        details = ", ".join(f"{what.get(k, k)} ({old.get(k)} -> {new[k]})" if k != "config_hash"
-                            else f"{what[k]}" for k in changed)
+        details = ", ".join(f"{k} ({old.get(k)} -> {new[k]})" if k != "config_hash"
+                            else _what_changed(old, new) for k in changed)
         raise ResumeError(f"cannot resume {part}: {details} changed since the interrupted run; "
                           "run with the same config, seed and --samples, or delete the directory")
 
@@ -313,6 +333,16 @@ def _provenance(cfg: CampaignConfig, plan: Plan, version: str) -> dict:
         "designs": json.dumps(cfg.designs),
         "soil_classes": json.dumps({n: {"base": sc.base.name, "sampled": sc.sampled,
                                         "prior": sc.prior_source} for n, sc in cfg.soils.items()}),
+        "model": cfg.model.name,
+        "model_description": json.dumps({
+            **cfg.model.describe(),
+            "distributions": {k: d.describe() for k, d in cfg.model_dists.items()},
+            "per_soil_class": {n: {**{k: d.describe() for k, d in sc.effect_dists.items()},
+                                   **{p: f"prior {sc.prior_source}" for p in sc.prior_params
+                                      if "." in p}}
+                               for n, sc in cfg.soils.items()},
+            "command_line": cfg.overrides}),
+        "depends_on": json.dumps([{"path": p, "sha256": h} for p, h in cfg.depends]),
         "failure_modes": " ".join(FAILURE_MODES),
         "rock_min_diameter_m": cfg.rock_min_diameter_m,
         "Conventions": "CF-1.8",

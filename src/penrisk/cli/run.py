@@ -14,6 +14,13 @@ examples:
   penrisk run campaigns/mml_mars_reference.toml -o mml.nc --samples 1000000 --resume
   penrisk run campaigns/mml_mars_reference.toml -o mml.nc --dask local:4
   penrisk run campaigns/mml_mars_reference.toml --until-halfwidth 0.005
+  penrisk run campaigns/mml_mars_reference.toml -o mml_fit.nc --model model.toml
+  penrisk run campaigns/mml_mars_reference.toml -o h.nc --effect depth_hardening \
+      --set depth_hardening.h=0.5
+
+The model (effects beyond the baseline) comes from the config's [model] table; --effect
+and --effect-file add to it, --model FILE replaces its model file (and so the fitted soils
+that `calibrated = "SOIL"` soil classes sample), and --set EFFECT.PARAM=VALUE sets a value.
 """
 
 
@@ -38,6 +45,8 @@ def configure(p):
     p.add_argument("--max-samples", type=int, metavar="N",
                    help="upper limit for --until-halfwidth (default: 100x --samples)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    from penrisk.cli.model_options import add_model_arguments
+    add_model_arguments(p, what="the campaign's model (on top of its [model] table)")
 
 
 def run(args) -> int:
@@ -47,7 +56,14 @@ def run(args) -> int:
     from penrisk.campaign import load_campaign, run_campaign
     from penrisk.cli import CLIError
 
-    cfg = load_campaign(args.config)
+    from penrisk.config import parse_set
+    from penrisk.model import split_effect_values
+    impact_sets, values = split_effect_values(parse_set(args.sets))
+    if impact_sets:
+        raise CLIError(f"--set {next(iter(impact_sets))}: run takes effect parameters only "
+                       "(EFFECT.PARAM=VALUE); set impact inputs in the campaign config")
+    cfg = load_campaign(args.config, effects=args.effects, effect_files=args.effect_files,
+                        model_file=args.model_file, values=values)
     if args.samples is not None and args.samples < 1:
         raise CLIError(f"--samples {args.samples}: must be >= 1")
     if args.chunk_size is not None and args.chunk_size < 1:
@@ -55,6 +71,15 @@ def run(args) -> int:
     if args.seed is not None and args.seed < 0:
         raise CLIError(f"--seed {args.seed}: must be >= 0")
     cfg = cfg.with_overrides(samples=args.samples, seed=args.seed)
+    if cfg.model.effects:
+        from penrisk.cli.model_options import describe_values
+        values_text = describe_values(cfg.model)
+        sampled = ", ".join(sorted(cfg.model_dists))
+        print(f"model {cfg.model.name}" + (f": {values_text}" if values_text else "")
+              + (f"; sampled: {sampled}" if sampled else "")
+              + ("; soil classes may set their own" if any(
+                  sc.effect_dists or any("." in p for p in sc.prior_params)
+                  for sc in cfg.soils.values()) else ""))
     if args.chunk_size:
         cfg = dataclasses.replace(cfg, chunk_size=args.chunk_size)
     out = Path(args.output or f"{cfg.name}.nc")

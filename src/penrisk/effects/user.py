@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -62,6 +63,29 @@ def load_effects_file(path: str | Path) -> list[Effect]:
     for e in effects:
         _check_compiles(e, path)
     return effects
+
+
+def effect_from_source(path: str, text: str, name: str) -> Effect:
+    """Effect ``name`` of the user file ``path`` whose text is ``text``.
+
+    Where ``path`` holds that text (the same machine), the file itself is loaded; else (a
+    dask worker elsewhere, or a file edited since) the text is written once into penrisk's
+    cache under its hash and loaded from there, so the effect is always the one that was
+    sent."""
+    from penrisk.effects.registry import cache_dir
+    p = Path(path)
+    if not (p.is_file() and p.read_text() == text):
+        digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+        p = cache_dir().parent / "effect_files" / digest / Path(path).name
+        if not p.is_file():
+            p.parent.mkdir(parents=True, exist_ok=True)
+            tmp = p.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(text)
+            os.replace(tmp, p)
+    for e in load_effects_file(p):
+        if e.name == name:
+            return e
+    raise EffectError(f"effect file {path} no longer declares an effect named {name!r}")
 
 
 def load_effect_function(path: str, name: str):
