@@ -17,6 +17,7 @@ examples:
   penrisk query mml.nc
   penrisk query mml.nc --terrain viking_like --json viking.json
   penrisk query sweep.nc --terrain rock_strewn --design 2
+  penrisk query calibrated.nc --versus baseline.nc --plot shift.png
 """
 
 
@@ -29,6 +30,11 @@ def configure(p):
                    help="binomial interval for random and lhs sampling (default: wilson); "
                         "sobol results always use their replicates")
     p.add_argument("--json", metavar="FILE", help="also write the answer as JSON")
+    p.add_argument("--versus", metavar="BEFORE.nc",
+                   help="hold RESULT against another run of the same campaign (e.g. the "
+                        "baseline model's): P(success) and depth bandwidth before and after, "
+                        "and the change with its 95%% interval")
+    p.add_argument("--plot", metavar="FILE.png", help="with --versus: draw the change (PNG)")
 
 
 def run(args) -> int:
@@ -36,7 +42,27 @@ def run(args) -> int:
     from penrisk.cli import check_outputs
     from penrisk.io.files import write_json
 
-    check_outputs(args.json)
+    check_outputs(args.json, plot=args.plot)
+    if args.versus:
+        from penrisk.campaign.shift import format_shift, risk_shift
+        from pathlib import Path
+        shift = risk_shift(args.versus, args.result,
+                           labels=(Path(args.versus).stem, Path(args.result).stem),
+                           method=args.interval)
+        print(format_shift(shift))
+        if args.json:
+            write_json({k: v["data"] for k, v in shift.to_dict()["data_vars"].items()}
+                       | {"result": shift["result"].values.tolist(),
+                          "terrain": shift["terrain"].values.tolist()}, args.json)
+            print(f"\nanswer written to {args.json}")
+        if args.plot:
+            from penrisk.plotting.campaign import plot_risk_shift
+            plot_risk_shift(shift, path=args.plot)
+            print(f"plot written to {args.plot}")
+        return 0
+    if args.plot:
+        from penrisk.cli import CLIError
+        raise CLIError("--plot draws the change between two results: give --versus BEFORE.nc")
     answer = query(args.result, terrain=args.terrain, design=args.design, method=args.interval)
     answer["result"] = str(args.result)
     print(format_query(answer))

@@ -390,3 +390,59 @@ def write_report(ds_or_path, out_dir, result_name: str | None = None) -> dict[st
 
 __all__ = ["FIGURES", "plot_depth_distributions", "plot_failure_modes", "plot_peak_g_vs_depth",
            "plot_success_vs_rock_abundance", "write_report"]
+
+
+def plot_risk_shift(shift, ax=None, path=None):
+    """What a model change does to the landing risk (:func:`penrisk.campaign.shift.risk_shift`).
+
+    Left: P(success) per terrain for both results, with their 95 % intervals.  Right: the
+    depth bandwidth (p1 to p99 as a bar, min and max as whiskers) for both, against the
+    success window.  With ``ax`` (one Axes) only the left panel is drawn there.
+
+    Returns the :class:`matplotlib.figure.Figure`; writes a PNG only when ``path`` is given.
+    """
+    import ast
+    labels = [str(x) for x in shift["result"].values]
+    names = [str(t) for t in np.atleast_1d(shift["terrain"].values)]
+    dim = "terrain" if "terrain" in shift.dims else "cell"
+    if "design" in shift.coords and dim == "cell":
+        names = [f"{t} d{int(d)}" for t, d in zip(names, shift["design"].values)]
+    y = np.arange(len(names))
+    if ax is None:
+        fig = _figure(10.5, 1.2 + 0.55 * len(names))
+        ax_p, ax_d = fig.subplots(1, 2, sharey=True)
+    else:
+        fig, ax_p, ax_d = ax.figure, ax, None
+    for j, label in enumerate(labels):
+        off = (j - 0.5) * 0.3
+        p = shift["p_success"].values[j]
+        err = np.vstack([p - shift["p_success_low"].values[j],
+                         shift["p_success_high"].values[j] - p])
+        ax_p.errorbar(p, y + off, xerr=err, fmt="o", color=_colour(j), capsize=3, label=label)
+        if ax_d is not None:
+            lo, hi = shift["depth_p1_m"].values[j], shift["depth_p99_m"].values[j]
+            ax_d.barh(y + off, hi - lo, left=lo, height=0.25, color=_colour(j), alpha=0.6,
+                      label=f"{label} p1..p99")
+            ax_d.hlines(y + off, shift["depth_min_m"].values[j], shift["depth_max_m"].values[j],
+                        color=_colour(j), lw=1)
+            ax_d.plot(shift["depth_p50_m"].values[j], y + off, "|", color="k", ms=9)
+    ax_p.set_yticks(y, names)
+    ax_p.set_xlim(-0.02, 1.02)
+    ax_p.set_xlabel("P(success) with 95 % interval")
+    ax_p.legend(loc="best", fontsize=8)
+    ax_p.grid(axis="x", alpha=0.3)
+    if ax_d is not None:
+        try:
+            crit = ast.literal_eval(shift.attrs.get("success_criteria", "{}"))
+        except (ValueError, SyntaxError):
+            crit = {}
+        if "depth_min_m" in crit:
+            ax_d.axvspan(crit["depth_min_m"], crit["depth_max_m"], color="0.9", zorder=0,
+                         label="success window")
+        ax_d.set_xlabel("depth [m]: p1..p99 (bar), min..max (line), median (|)")
+        ax_d.legend(loc="best", fontsize=8)
+        ax_d.grid(axis="x", alpha=0.3)
+        fig.suptitle(f"{shift.attrs.get('campaign', '')}: {labels[0]} -> {labels[1]}")
+    if path is not None:
+        _save(fig, path)
+    return fig
