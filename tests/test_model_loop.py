@@ -436,3 +436,25 @@ def test_risk_shift_shows_what_the_model_change_does(tmp_path, capsys):
     assert _main(["run", other, "-o", tmp_path / "o.nc", "--quiet"]) == 0
     assert _main(["query", hard, "--versus", tmp_path / "o.nc"]) == 2
     assert "judge success differently" in capsys.readouterr().err
+
+
+def test_sensitivity_ranks_effect_parameters_like_any_input(tmp_path):
+    from penrisk.campaign import load_campaign
+    from penrisk.campaign.sensitivity import sobol_sensitivity
+    # a force that grows with k, and a parameter the force never reads (a dummy)
+    (tmp_path / "layer.py").write_text(textwrap.dedent('''\
+        import penrisk
+
+        @penrisk.effect(name="layer", params={"k": (1e4, 0.0, 1e5), "unused": (1.0, 0.0, 2.0)})
+        def layer(z, v, theta):
+            return theta[0] * z if v > 0.0 else 0.0
+        '''))
+    cfg = load_campaign(_campaign(
+        tmp_path, '[soils.s]\npreset = "mars-dem"\n', "s = 1.0",
+        '[model]\neffect_files = ["layer.py"]\n'
+        '"layer.k" = {dist = "uniform", low = 0.0, high = 1e5}\n'
+        '"layer.unused" = {dist = "uniform", low = 0.0, high = 2.0}\n'))
+    res = sobol_sensitivity(cfg, n=128 if not FULL else 1024, n_resamples=49)
+    assert set(res.input_names) == {"impact.v0_mps", "layer.k", "layer.unused"}
+    assert res.index("depth_m", "layer.k") > 0.5
+    assert abs(res.index("depth_m", "layer.unused")) < 1e-12

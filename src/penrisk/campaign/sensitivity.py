@@ -59,7 +59,7 @@ class SensitivityInput:
     name: str
     dim: int  # column of the campaign's unit cube (Plan.dims)
     dist: object  # frozen scipy distribution (ppf and cdf)
-    kind: str  # "input" | "soil" | "prior" | "soil_class" | "rock"
+    kind: str  # "input" | "effect" | "soil" | "prior" | "soil_class" | "rock"
     description: str = ""
 
     def to_unit(self, x: np.ndarray) -> np.ndarray:
@@ -213,6 +213,10 @@ def sensitivity_inputs(cfg: CampaignConfig, terrain: str | None = None) -> list[
     for k in plan.global_inputs:
         d = cfg.inputs[k]
         inputs.append(SensitivityInput(k, plan.dim(k), d.scipy(), "input", d.describe()))
+    for k in plan.model_inputs:
+        d = cfg.model_dists[k]
+        inputs.append(SensitivityInput(k, plan.dim(f"model.{k}"), d.scipy(), "effect",
+                                       d.describe()))
     active = [s for s in cfg.soils if t.soil_weights.get(s, 0.0) > 0]
     if len(active) > 1:
         mix = ", ".join(f"{s} {t.soil_weights[s]:g}" for s in active)
@@ -221,15 +225,17 @@ def sensitivity_inputs(cfg: CampaignConfig, terrain: str | None = None) -> list[
                                                      f"weight ({mix})"))
     for s in active:
         sc = cfg.soils[s]
-        for p, d in sc.dists.items():
+        for p, d in (*sc.dists.items(), *sc.effect_dists.items()):
             if not d.is_fixed:
                 key = f"soils.{s}.{p}"
                 inputs.append(SensitivityInput(key, plan.dim(key), d.scipy(), "soil", d.describe()))
         for j, p in enumerate(sc.prior_params):
             key = f"soils.{s}.{p}"
-            what = f"calibrated prior {sc.prior_source}: standard normal z{j + 1} of its Cholesky factor"
+            what = (f"calibrated prior {sc.prior_source}: standard normal z{j + 1} of its "
+                    "Cholesky factor (truncated to the bounds)")
             if j:
-                what += f" (the part of log {p} independent of {', '.join(sc.prior_params[:j])})"
+                what += (f" (the part of {p} in the fitted coordinates independent of "
+                         f"{', '.join(sc.prior_params[:j])})")
             inputs.append(SensitivityInput(key, plan.dim(key), stats.norm(0, 1), "prior", what))
     if t.rock_abundance > 0:
         inputs.append(SensitivityInput("rock", plan.dim("rock"), stats.uniform(0, 1), "rock",
