@@ -101,15 +101,80 @@ def plot_calibration(result, path, title: str | None = None):
     return _save(fig, path)
 
 
+CURVES_SHOWN = 8
+"""At most this many tests' force-penetration curves are drawn (spread over v0)."""
+
+
+def _no_profile(ax, prof, what):
+    import textwrap
+    reason = prof.get("reason", "not computed") if prof else "not computed"
+    ax.text(0.5, 0.5, "\n".join(textwrap.wrap(f"no {what}: {reason}", 45)),
+            transform=ax.transAxes, ha="center", va="center", color="0.4", fontsize=8)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def _plot_curves(ax, prof):
+    """Force-penetration curves: measured (solid) and the calibrated model's (dashed)."""
+    curves = sorted(prof["curves"], key=lambda c: c["v0_mps"])
+    if len(curves) > CURVES_SHOWN:
+        pick = np.unique(np.round(np.linspace(0, len(curves) - 1, CURVES_SHOWN)).astype(int))
+        curves = [curves[k] for k in pick]
+    for k, c in enumerate(curves):
+        col = f"C{k % 10}"
+        ax.plot(c["measured"]["depth_m"], np.asarray(c["measured"]["force_N"]) / 1e3, "-",
+                color=col, lw=1.0, label=f"{c['test_id']} ({c['v0_mps']:.3g} m/s)")
+        ax.plot(c["predicted"]["depth_m"], np.asarray(c["predicted"]["force_N"]) / 1e3, "--",
+                color=col, lw=1.0)
+    ax.plot([], [], "-", color="k", lw=1.0, label="measured")
+    ax.plot([], [], "--", color="k", lw=1.0, label="calibrated model")
+    ax.set_xlabel("penetration depth [m]")
+    ax.set_ylabel("soil force [kN]")
+    ax.legend(fontsize=6, ncols=2)
+    ax.set_title("force-penetration curves (solid measured, dashed model)", fontsize=10)
+
+
+def _plot_profile(ax, block, key, xlabel, title):
+    """A residual-force profile: as calibrated (grey) and after the soil refit (red),
+    with one-SE error bars (between tests and the coefficients', in quadrature); filled
+    markers are significant bins."""
+    x = np.asarray(block[key], dtype=float)
+    unit = key.split("_")[-1]
+    width = float(block[f"{key.rsplit('_', 1)[0]}_hi_{unit}"][0]
+                  - block[f"{key.rsplit('_', 1)[0]}_lo_{unit}"][0])
+    for fk, sek, sck, sigk, col, lab, dx in (
+            ("force_N", "force_se_N", "force_se_coefficients_N", "significant", "0.55",
+             "as calibrated", -0.12),
+            ("force_after_soil_refit_N", "force_after_soil_refit_se_N",
+             "force_after_soil_refit_se_coefficients_N", "significant_after_soil_refit", "C3",
+             "after the soil refit", 0.12)):
+        f = np.asarray(block[fk], dtype=float) / 1e3
+        se = np.hypot(np.asarray(block[sek], dtype=float),
+                      np.asarray(block[sck], dtype=float)) / 1e3
+        sig = np.asarray(block[sigk], dtype=bool)
+        xs = x + dx * width
+        ax.errorbar(xs, f, yerr=np.where(np.isfinite(se), se, 0.0), fmt="none", ecolor=col,
+                    capsize=2, lw=0.8)
+        ax.plot(xs[~sig], f[~sig], "o", mfc="white", mec=col, ms=4)
+        ax.plot(xs[sig], f[sig], "o", color=col, ms=5, label=lab)
+        ax.plot([], [], "o", mfc="white", mec=col, ms=4, label=f"{lab} (not significant)")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("missing soil force [kN] (+: more resistance)")
+    ax.legend(fontsize=6)
+    ax.set_title(title, fontsize=10)
+
+
 def plot_diagnosis(diag, path, title: str | None = None):
     """The baseline's depth residual against v0 and depth per soil, its residuals over time
     within the traces, the candidates ranked by cross-validated score (significant ones
     filled), the residual-force terms, and per-test scores of the baseline and the best
-    candidate."""
+    candidate; below, the force-penetration curves measured and predicted, and the
+    residual-force profiles by depth and by velocity with their standard errors."""
     from penrisk.core.layout import O_DEPTH
     base = diag.baseline
-    fig = _figure((16, 8.5))
-    axes = fig.subplots(2, 3)
+    fig = _figure((16, 13))
+    axes = fig.subplots(3, 3)
     ds = base.evaluator.ds
     soils = list(dict.fromkeys(str(s) for s in ds["soil"].values))
     colours = {s: f"C{k % 10}" for k, s in enumerate(soils)}
@@ -187,6 +252,19 @@ def plot_diagnosis(diag, path, title: str | None = None):
     ax.set_ylabel("held-out RMS residual / sigma")
     ax.legend(fontsize=8)
     ax.set_title("per-test held-out score", fontsize=10)
+
+    prof = getattr(diag, "residual_profile", None) or {}
+    if prof.get("available"):
+        _plot_curves(axes[2, 0], prof)
+        _plot_profile(axes[2, 1], prof, "depth_m", "depth [m]",
+                      "missing force by depth (+- 1 SE)")
+        axes[2, 1].sharex(axes[2, 0])
+        _plot_profile(axes[2, 2], prof["velocity"], "velocity_mps", "velocity [m/s]",
+                      "missing force by velocity (+- 1 SE)")
+    else:
+        _no_profile(axes[2, 0], prof, "force-penetration curves")
+        _no_profile(axes[2, 1], prof, "depth profile")
+        _no_profile(axes[2, 2], prof, "velocity profile")
     import textwrap
     fig.suptitle(title or "\n".join(textwrap.wrap(f"diagnose {base.campaign_name}: "
                                                   + diag.verdict, 170)), fontsize=10)

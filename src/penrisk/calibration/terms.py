@@ -204,7 +204,7 @@ def _result(fit, y, b_only_res, z_ref, v_ref, F_ref, source, extra=None) -> dict
 
 # --------------------------------------------------------------------------- from traces
 
-def _measured_force_samples(baseline):
+def measured_force_samples(baseline):
     """Per usable test: the measured soil force and kinematics while moving down.
 
     A test is usable when it hit no stone and has a nose deceleration trace and, with a
@@ -213,6 +213,17 @@ def _measured_force_samples(baseline):
     trace alone, times the whole mass); the primary's velocity and depth follow by
     integrating ``dv/dt = g - g0 nose_g`` from ``v0`` over the samples' intervals (the
     samples are interval averages: the integral is exact on them).
+
+    Parameters
+    ----------
+    baseline : a :class:`~penrisk.calibration.fit.CalibrationResult` (its evaluator holds
+        the campaign and the traces' noise)
+
+    Returns
+    -------
+    list of dict
+        One per usable test, ``{"test" (index), "z" [m], "v" [m/s], "F" [N] (per sample,
+        until the velocity first drops to 2 % of v0), "sigma" [N] (the force's noise)}``.
     """
     from penrisk.core.layout import G0
     ev = baseline.evaluator
@@ -518,11 +529,11 @@ def fit_residual_terms(baseline, n_folds: int = 5) -> dict:
     "explained"}`` (``explained``: the fraction of the residual sum of squares, left after
     refitting the soil coefficients, that the selected terms remove).
     """
-    samples = _measured_force_samples(baseline) if not baseline.model.effects else []
+    samples = measured_force_samples(baseline) if not baseline.model.effects else []
     if len(samples) >= 2:
         return _fit_from_traces(baseline, samples, n_folds)
     return _fit_nonlinear(baseline, min(n_folds, 4))
 
 
-__all__ = ["TERMS", "N_TERMS", "RESIDUAL_FORCE", "fit_residual_terms", "force", "references",
-           "sparse_fit"]
+__all__ = ["TERMS", "N_TERMS", "RESIDUAL_FORCE", "fit_residual_terms", "force",
+           "measured_force_samples", "references", "sparse_fit"]
