@@ -24,24 +24,28 @@ Steps
    more than twice its standard error.
 4. **Residual force**: :func:`penrisk.calibration.terms.fit_residual_terms`, a sparse fit
    of the force the baseline misses against monomials in ``z`` and ``v`` up to third order:
-   it shows the shape of an effect that is not in the library.
-5. **Verdict**: one plain paragraph from the strongest trend, the top residual terms and
-   the best significant candidate (or that none is, and whether the baseline already fits
-   at the noise level).
+   it shows the shape of an effect that is not in the library.  And, from the traces,
+   :func:`penrisk.calibration.profile.residual_profile`: the same missing force binned in
+   depth and in velocity, with standard errors between tests, for a shape no low-order
+   polynomial has (a thin surface layer, a lens at one depth).
+5. **Verdict**: one plain paragraph from the strongest trend, the top residual terms (or,
+   where they explain little, where the depth profile puts the missing force) and the
+   best significant candidate (or that none is, and whether the baseline already fits at
+   the noise level).  Without traces it says what the summary values can and cannot tell.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from penrisk.calibration.fit import CalibrationResult, _as_dataset, _g, calibrate
+from penrisk.calibration.fit import CalibrationResult, _as_dataset, _g, as_model, calibrate
 from penrisk.io.files import json_safe
-from penrisk.effects.registry import BASELINE, LIBRARY, Effect, Model, get_effect
+from penrisk.effects.registry import LIBRARY, Effect, Model, get_effect
 
 SIGNIFICANT_IMPROVEMENT = 0.10
 """A candidate must lower the baseline's cross-validated score by at least this fraction."""
@@ -49,6 +53,12 @@ SIGNIFICANT_SE = 2.0
 """... and its mean paired per-test gain must exceed this many standard errors."""
 FIT_AT_NOISE = 1.5
 """A cross-validated score at or below this counts as fitting at the noise level."""
+MONOMIALS_EXPLAIN_LITTLE = 0.5
+"""The residual-force monomials explain little when they remove less than this share of the
+residual sum of squares, or (fitted on traces) leave a held-out score above
+``FIT_AT_NOISE`` (:func:`monomials_explain_little`); the verdict then says where the depth
+profile puts the missing force, as it does where the profile departs from every cubic in
+depth (:func:`penrisk.calibration.profile.polynomial_check`)."""
 
 _COVARIATE_WORDS = {"v0_mps": "impact velocity", "predicted_depth_m": "penetration depth",
                     "total_mass_kg": "probe mass", "f_lim_N": "limiter crush force",
@@ -74,7 +84,7 @@ def library_effects() -> list[Effect]:
 
 @dataclass
 class Candidate:
-    """One effect tried on top of the baseline."""
+    """One effect tried on top of the base model."""
 
     effect: str
     result: CalibrationResult
@@ -86,13 +96,17 @@ class Candidate:
     significant: bool
     source_file: str | None = None
 
-    def to_json_dict(self) -> dict:
-        return json_safe({"effect": self.effect, "source_file": self.source_file,
-                       "score": self.result.score, "score_cv": self.score_cv,
-                       "improvement": self.improvement,
-                       "paired_gain": {"mean": self.gain_mean, "stderr": self.gain_se,
-                                       "n_tests": self.n_paired},
-                       "significant": self.significant, "result": self.result.to_json_dict()})
+    def to_json_dict(self, full: bool = True) -> dict:
+        """Its scores and paired test; ``full``: with its whole calibration (``result``)."""
+        out = {"effect": self.effect, "source_file": self.source_file,
+               "model": self.result.model_name, "score": self.result.score,
+               "score_cv": self.score_cv, "improvement": self.improvement,
+               "paired_gain": {"mean": self.gain_mean, "stderr": self.gain_se,
+                               "n_tests": self.n_paired},
+               "significant": self.significant}
+        if full:
+            out["result"] = self.result.to_json_dict()
+        return json_safe(out)
 
 
 @dataclass
@@ -107,6 +121,7 @@ class DiagnoseResult:
     runtime_s: float
     cv: str
     notes: list[str] = field(default_factory=list)
+    residual_profile: dict = field(default_factory=dict)
 
     @property
     def significant(self) -> list[Candidate]:
@@ -125,8 +140,13 @@ class DiagnoseResult:
     def to_json_dict(self) -> dict:
         """``{"baseline": <calibrate JSON>, "candidates": [...] (best first), "trends",
         "residual_terms": [...] (most important first), "residual_force": {...},
-        "verdict"}``."""
+        "residual_profile": {"depth_m", "force_N", "force_se_N", "n_tests", ...},
+        "residual_profile_velocity": {"velocity_mps", "force_N", ...}, "verdict"}``
+        (the profiles ``{"available": False, "reason", ...}`` without usable traces)."""
         rt = dict(self.residual_terms)
+        prof = dict(self.residual_profile or {"available": False, "reason": "not computed"})
+        prof_v = prof.pop("velocity", None) or {k: prof[k] for k in prof
+                                                if k in ("available", "reason", "summary_values")}
         return json_safe({"campaign": self.baseline.campaign_name,
                        "campaign_path": self.baseline.campaign_path, "cv": self.cv,
                        "baseline": self.baseline.to_json_dict(),
@@ -140,6 +160,7 @@ class DiagnoseResult:
                        "trends": self.trends,
                        "residual_terms": rt.get("terms", []),
                        "residual_force": {k: v for k, v in rt.items() if k != "terms"},
+                       "residual_profile": prof, "residual_profile_velocity": prof_v,
                        "verdict": self.verdict, "notes": self.notes,
                        "runtime_s": self.runtime_s})
 
@@ -147,10 +168,10 @@ class DiagnoseResult:
         b = self.baseline
         lines = [f"diagnose {b.campaign_name or '?'}: {len(b.tests)} tests, cross-validation "
                  f"{self.cv}", "",
-                 f"baseline: score {b.score:.3g}, cross-validated {b.score_cv:.3g} "
+                 f"{_base_words(b)}: score {b.score:.3g}, cross-validated {b.score_cv:.3g} "
                  f"(1 = noise level); RMSE " + ", ".join(
                      f"{q} {_g(v)}" for q, v in b.rmse.items()), ""]
-        lines.append("trends of the baseline's residuals (Spearman; * = significant):")
+        lines.append(f"trends of the {_base_words(b)}'s residuals (Spearman; * = significant):")
         shown = 0
         for t in self.trends["correlations"][:8]:
             mark = "*" if t["significant"] else " "
@@ -183,11 +204,45 @@ class DiagnoseResult:
                          f"sum of squares")
         else:
             lines.append("  no term stands out of the noise")
+        lines += [""] + _profile_lines(self.residual_profile)
         lines += ["", "verdict: " + self.verdict]
         return "\n".join(lines)
 
     def __str__(self):
         return self.table()
+
+
+def _profile_lines(prof: dict) -> list[str]:
+    """The residual-force profiles as table lines."""
+    if not prof:
+        return []
+    if not prof.get("available"):
+        return [f"residual force profile: not available ({prof.get('reason', '?')})"]
+
+    def n(x, signed=True):
+        if x is None or not math.isfinite(x):
+            return "-"
+        return f"{x:+.0f}" if signed else f"{x:.0f}"
+
+    lines = ["residual force profile [N] (measured minus calibrated model at the same depth, "
+             "mean +- SE between tests; * significant", "  once Cd, Cms are refitted "
+             "robustly, Bonferroni over the bins):",
+             f"  {'depth [m]':<12} {'as calibrated':>16} {'n':>3}  {'after soil refit':>16}"]
+    for j in range(len(prof["depth_m"])):
+        mark = "*" if prof["significant_after_soil_refit"][j] else ""
+        lines.append(f"  {prof['depth_lo_m'][j]:.3f}-{prof['depth_hi_m'][j]:.3f}  "
+                     f"{n(prof['force_N'][j]):>7} +- {n(prof['force_se_N'][j], False):<5} "
+                     f"{prof['n_tests'][j]:>3}  {n(prof['force_after_soil_refit_N'][j]):>7} +- "
+                     f"{n(prof['force_after_soil_refit_se_N'][j], False):<5} {mark}".rstrip())
+    vel = prof.get("velocity") or {}
+    if vel:
+        lines.append("  by velocity [m/s], after the soil refit: " + ", ".join(
+            f"{lo:.3g}-{hi:.3g} {n(f)}" + ("*" if s else "")
+            for lo, hi, f, s in zip(vel["velocity_lo_mps"], vel["velocity_hi_mps"],
+                                    vel["force_after_soil_refit_N"],
+                                    vel["significant_after_soil_refit"])
+            if f is not None and math.isfinite(f)))
+    return lines
 
 
 # --------------------------------------------------------------------------- trends
@@ -324,7 +379,7 @@ def _candidate(base: CalibrationResult, res: CalibrationResult, name: str,
 
 # --------------------------------------------------------------------------- verdict
 
-def _trend_sentence(trends: dict) -> str | None:
+def _trend_sentence(trends: dict, who: str = "baseline") -> str | None:
     sig = [t for t in trends["correlations"] if t["significant"]]
     if not sig:
         return None
@@ -344,31 +399,87 @@ def _trend_sentence(trends: dict) -> str | None:
     stat = f"Spearman rho {t['rho']:+.2f}, p {t['p']:.1g}"
     if t["covariate"] in ("has_limiter", "stones"):
         side = "over" if t["rho"] > 0 else "under"
-        return (f"the calibrated baseline {side}-predicts {what} where there are "
+        return (f"the calibrated {who} {side}-predicts {what} where there are "
                 f"{cov.replace('having ', '')} ({stat})")
     if t["rho"] < 0:
-        return (f"the calibrated baseline over-predicts {what} at low and under-predicts it "
+        return (f"the calibrated {who} over-predicts {what} at low and under-predicts it "
                 f"increasingly at high {cov} ({stat})")
-    return (f"the calibrated baseline under-predicts {what} at low and over-predicts it "
+    return (f"the calibrated {who} under-predicts {what} at low and over-predicts it "
             f"increasingly at high {cov} ({stat})")
 
 
-def _verdict(base: CalibrationResult, cands: list[Candidate], trends: dict, terms: dict) -> str:
+def monomials_explain_little(terms: dict) -> bool:
+    """Whether the residual-force monomials explain little of the missing force.
+
+    From their own figures: they remove less than :data:`MONOMIALS_EXPLAIN_LITTLE` of the
+    residual sum of squares (``explained``; no term at all counts as none), or, fitted on
+    traces, what they leave in held-out tests is still more than ``FIT_AT_NOISE`` times the
+    traces' noise (the cross-validation error of the chosen threshold over its
+    noise-level value, ``TRACE_WEIGHT`` per test): a shape they cannot follow.
+    """
+    if not terms.get("terms") or terms.get("explained", 0.0) < MONOMIALS_EXPLAIN_LITTLE:
+        return True
+    cv = terms.get("threshold_cv")
+    n_tests = len(terms.get("tests_used", []))
+    if cv and n_tests:
+        from penrisk.calibration.evaluate import TRACE_WEIGHT
+        left = cv["cv_error"][cv["chosen"]] / (TRACE_WEIGHT * n_tests)
+        return bool(math.sqrt(max(left, 0.0)) > FIT_AT_NOISE)
+    return False
+
+
+def _monomial_score(terms: dict) -> float | None:
+    cv = terms.get("threshold_cv")
+    n_tests = len(terms.get("tests_used", []))
+    if not cv or not n_tests:
+        return None
+    from penrisk.calibration.evaluate import TRACE_WEIGHT
+    return math.sqrt(max(cv["cv_error"][cv["chosen"]], 0.0) / (TRACE_WEIGHT * n_tests))
+
+
+def _base_words(base: CalibrationResult) -> str:
+    return "baseline" if not base.model.effects else f"model {base.model_name}"
+
+
+def _verdict(base: CalibrationResult, cands: list[Candidate], trends: dict, terms: dict,
+             profile: dict | None = None) -> str:
+    from penrisk.calibration.profile import SUMMARY_VALUES_TELL, describe_profile
     parts = []
     at_noise = math.isfinite(base.score_cv) and base.score_cv <= FIT_AT_NOISE
-    ts = _trend_sentence(trends)
+    ts = _trend_sentence(trends, _base_words(base))
     if ts:
         parts.append(ts)
     elif not at_noise:
-        parts.append(f"the calibrated baseline misses the measurements by {base.score_cv:.2g} "
+        parts.append(f"the calibrated {_base_words(base)} misses the measurements by {base.score_cv:.2g} "
                      f"times their noise (cross-validated), with no significant trend in "
                      f"impact velocity, depth, mass, limiter or stones")
     top = [t for t in terms.get("terms", []) if t["importance"] >= 0.05]
-    if top and not at_noise:
+    available = bool(profile and profile.get("available"))
+    loc = profile.get("localisation") if available else None
+    located = describe_profile(profile) if loc and loc["runs"] else None
+    # the monomials' own figures say they explain little, or the profile itself has a
+    # shape no cubic in depth follows (per-sample trace noise can hide a thin layer's
+    # misfit in the monomials' score; the profile's bin averages do not)
+    check = (profile.get("polynomial_check") if available else None) or {}
+    little = monomials_explain_little(terms) or bool(check.get("departs"))
+    if located and not at_noise and little:
+        # a shape no low-order polynomial has: say where the force sits instead
+        if top:
+            names = " and ".join(t["term"] for t in top[:2])
+            score = _monomial_score(terms)
+            left = f" and leave {score:.2g} times the noise" if score is not None else ""
+            parts.append(f"the residual force is no low-order polynomial in z and v (the best "
+                         f"monomials, {names}, explain {terms.get('explained', 0.0):.0%} of "
+                         f"it{left}); its depth profile says more: {located}")
+        else:
+            parts.append(located)
+    elif top and not at_noise:
         names = " and ".join(t["term"] for t in top[:2])
         sign = "more" if top[0]["coefficient"] > 0 else "less"
         parts.append(f"the residual force is best explained by {names} ({sign} resistance "
-                     f"than the baseline's, growing like {top[0]['term']})")
+                     f"than the {_base_words(base)}'s, growing like {top[0]['term']})")
+    elif available and not at_noise:
+        parts.append(describe_profile(profile))
     sig = [c for c in cands if c.significant]
     if sig:
         c = sig[0]
@@ -382,15 +493,17 @@ def _verdict(base: CalibrationResult, cands: list[Candidate], trends: dict, term
         if others:
             parts.append("also significant: " + ", ".join(f"`{o}`" for o in others))
     elif at_noise:
-        parts.append(f"the baseline fits at the noise level (cross-validated score "
+        parts.append(f"the {_base_words(base)} fits at the noise level (cross-validated score "
                      f"{base.score_cv:.2g}): no effect is significant")
     else:
         best = cands[0] if cands else None
-        text = "no effect of the library is significant"
+        text = "no candidate effect is significant"
         if best is not None:
             text += (f" (best: `{best.effect}`, cross-validated score {best.score_cv:.2g} "
                      f"against {base.score_cv:.2g})")
         parts.append(text)
+    if profile is not None and not profile.get("available", True):
+        parts.append(SUMMARY_VALUES_TELL)
     text = "; ".join(parts)
     return text[0].upper() + text[1:] + "."
 
@@ -398,9 +511,11 @@ def _verdict(base: CalibrationResult, cands: list[Candidate], trends: dict, term
 # --------------------------------------------------------------------------- diagnose
 
 def diagnose(ds, extra_effects: Sequence[str | Effect] = (), cv="loo", dt_s: float | None = None,
-             *, library: bool | Sequence[str] = True, residual_terms: bool = True,
-             progress: Callable[[str], None] | None = None, **calibrate_kw) -> DiagnoseResult:
-    """Calibrate the baseline, show where it fails, and rank the effects that could fix it.
+             *, base=None, library: bool | Sequence[str] = True, residual_terms: bool = True,
+             forward: bool = False, start: Mapping[str, float] | None = None,
+             base_result: CalibrationResult | None = None,
+             progress: Callable[[str], None] | None = None, **calibrate_kw):
+    """Calibrate a base model, show where it fails, and rank the effects that could fix it.
 
     Parameters
     ----------
@@ -409,17 +524,34 @@ def diagnose(ds, extra_effects: Sequence[str | Effect] = (), cv="loo", dt_s: flo
         :func:`penrisk.effects.user.load_effects_file`)
     cv : ``"loo"``, an integer K (K-fold) for every calibration
     dt_s : fixed step [s] (default per test, see :func:`calibrate`)
+    base : the model to start from (a :class:`Model`, or effect names); default the
+        baseline.  Its values are where its calibration starts; the candidates are the
+        effects it does not have yet, each calibrated on top of it.
     library : try every library effect (True), none (False), or the named ones
     residual_terms : fit the residual force against monomials in z and v
+    forward : forward selection (:func:`penrisk.calibration.forward.forward_selection`):
+        add the best significant candidate and diagnose again until nothing more is
+        significant; returns a :class:`~penrisk.calibration.forward.ForwardResult`
+    start : start values of the base calibration (``{param: value}``)
+    base_result : the base model already calibrated (as forward selection has it)
     progress : called with a line of text as each calibration finishes
     calibrate_kw : passed on to every :func:`calibrate` (``trace_weight``, ...)
     """
+    if forward:
+        from penrisk.calibration.forward import forward_selection
+        return forward_selection(ds, extra_effects, cv=cv, dt_s=dt_s, base=base,
+                                 library=library, start=start, progress=progress,
+                                 residual_terms=residual_terms, **calibrate_kw)
     t0 = time.perf_counter()
     ds = _as_dataset(ds)
     say = progress or (lambda s: None)
-    base = calibrate(ds, BASELINE, cv=cv, dt_s=dt_s, **calibrate_kw)
-    say(f"baseline: score {base.score:.3g}, cross-validated {base.score_cv:.3g} "
-        f"({base.runtime_s:.1f} s)")
+    base_model = as_model(base)
+    if base_result is None:
+        base_result = calibrate(ds, base_model, cv=cv, dt_s=dt_s,
+                                start={**base_model.values, **dict(start or {})}, **calibrate_kw)
+        say(f"{base_result.model_name}: score {base_result.score:.3g}, cross-validated "
+            f"{base_result.score_cv:.3g} ({base_result.runtime_s:.1f} s)")
+    base = base_result
     if library is True:
         effects = library_effects()
     elif library is False or library is None:
@@ -429,22 +561,28 @@ def diagnose(ds, extra_effects: Sequence[str | Effect] = (), cv="loo", dt_s: flo
     extra = [e if isinstance(e, Effect) else get_effect(e) for e in extra_effects]
     names = [e.name for e in effects]
     effects += [e for e in extra if e.name not in names]
+    on = {e.name for e in base.model.effects}
+    effects = [e for e in effects if e.name not in on]  # what the base has is no candidate
     start = {n: base.value(n) for n in base.param_names}
     cands = []
     for e in effects:
-        res = calibrate(ds, Model([e]), cv=cv, dt_s=dt_s, start=start, **calibrate_kw)
+        model = Model(list(base.model.effects) + [e], base.model.values)
+        res = calibrate(ds, model, cv=cv, dt_s=dt_s, start=start, **calibrate_kw)
         c = _candidate(base, res, e.name, e.source_file)
         cands.append(c)
-        say(f"{e.name}: score {res.score:.3g}, cross-validated {res.score_cv:.3g}, "
+        say(f"+ {e.name}: score {res.score:.3g}, cross-validated {res.score_cv:.3g}, "
             f"improvement {c.improvement:+.1%}{' (significant)' if c.significant else ''} "
             f"({res.runtime_s:.1f} s)")
     cands.sort(key=lambda c: (not math.isfinite(c.score_cv), c.score_cv))
     trends = residual_trends(base)
     terms = fit_terms(base) if residual_terms else {"terms": []}
-    verdict = _verdict(base, cands, trends, terms)
+    from penrisk.calibration.profile import residual_profile
+    profile = residual_profile(base)
+    verdict = _verdict(base, cands, trends, terms, profile)
     cv_name = base.cv
     return DiagnoseResult(baseline=base, candidates=cands, trends=trends, residual_terms=terms,
-                          verdict=verdict, runtime_s=time.perf_counter() - t0, cv=cv_name)
+                          verdict=verdict, runtime_s=time.perf_counter() - t0, cv=cv_name,
+                          residual_profile=profile)
 
 
 def fit_terms(base: CalibrationResult) -> dict:

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 HELP = "find what the model misses: residual trends, effects ranked by cross-validation"
 DESCRIPTION = """\
-Calibrate the baseline to a drop-test campaign and show where it fails: the trends of its
+Calibrate a base model (the baseline, or the model named by --effect, --effect-file,
+--model and --set) to a drop-test campaign and show where it fails: the trends of its
 residuals with impact velocity, depth, soil, mass, limiter and stones, and over time
-within the traces.  Then try every effect of the library in turn (and every effect of
---effect-file), each recalibrated with the soil coefficients, and rank them by their
-cross-validated score, not by training error.  A candidate is significant when it lowers
+within the traces.  Then try every effect of the library that is not already on (and
+every effect of --candidate-file) on top of it, each recalibrated with the soil
+coefficients, and rank them by their cross-validated score, not by training error.
+With --forward, the best significant candidate is added and the new model diagnosed
+again, until nothing more is significant; the JSON's "path" lists each step.  A candidate is significant when it lowers
 the baseline's cross-validated score by at least 10 % and by more than twice the standard
 error of the paired per-test difference.  The force the baseline misses is fitted, with a
 sparse regression, against monomials in depth z and velocity v up to third order (1, z,
@@ -20,7 +23,9 @@ CAMPAIGN_DIR is a campaign directory or the name of a shipped campaign.
 
 examples:
   penrisk diagnose paper-table5 --cv 5
-  penrisk diagnose my-tests/ --effect-file crust.py --json diag.json --plot diag.png
+  penrisk diagnose my-tests/ --candidate-file crust.py --json diag.json --plot diag.png
+  penrisk diagnose my-tests/ --effect nose_ogive     # what is missing beyond nose_ogive
+  penrisk diagnose my-tests/ --forward --json path.json
 """
 
 
@@ -28,11 +33,16 @@ def configure(p):
     from penrisk.cli.calibrate import add_common
     p.add_argument("campaign", metavar="CAMPAIGN_DIR",
                    help="campaign directory, or the name of a shipped campaign")
-    p.add_argument("--effect-file", dest="effect_files", action="append", default=[],
+    from penrisk.cli.model_options import add_model_arguments
+    add_model_arguments(p, what="the base model (what is still missing from it is diagnosed)")
+    p.add_argument("--candidate-file", dest="candidate_files", action="append", default=[],
                    metavar="FILE.py", help="add every effect a user file declares "
                    "(@penrisk.effect) to the candidates (repeatable)")
     p.add_argument("--library", default="all", metavar="all|none|NAME,NAME",
                    help="which library effects to try (default all)")
+    p.add_argument("--forward", action="store_true",
+                   help="forward selection: add the best significant candidate, diagnose "
+                        "again from the new model, and stop when nothing more is significant")
     add_common(p)
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
@@ -43,7 +53,9 @@ def run(args) -> int:
     from penrisk.calibration import diagnose, plot_diagnosis
     from penrisk.cli import CLIError
     from penrisk.cli import check_outputs
-    from penrisk.cli.calibrate import load_effects, parse_cv
+    from penrisk.cli.calibrate import parse_cv
+    from penrisk.cli.model_options import model_from_args
+    from penrisk.effects.user import load_effects_file
     from penrisk.cli.compare import resolve_campaign
     from penrisk.io.files import write_json
     from penrisk.measurements import read_campaign
@@ -56,7 +68,8 @@ def run(args) -> int:
                        "give loo or K")
     path = resolve_campaign(args.campaign)
     check_outputs(args.json, plot=args.plot)
-    extra = load_effects([], args.effect_files)
+    base, base_file = model_from_args(args)
+    extra = [e for f in args.candidate_files for e in load_effects_file(f)]
     lib = args.library.strip()
     if lib.lower() == "all":
         library = True
@@ -68,16 +81,33 @@ def run(args) -> int:
         for n in library:
             get_effect(n)  # an unknown name: EffectError with did-you-mean
     if library is False and not extra:
-        raise CLIError("--library none and no --effect-file: there is no candidate to try")
+        raise CLIError("--library none and no --candidate-file: there is no candidate to try")
     ds = read_campaign(path)
     progress = None if args.quiet else (lambda s: print(f"  {s}", file=sys.stderr, flush=True))
+    start = {}
+    if base_file is not None:
+        for soil, coeffs in base_file.soils.items():
+            start.update({f"{soil}.Cd": coeffs["Cd"], f"{soil}.Cms": coeffs["Cms"]})
+    if args.forward and args.plot:
+        from pathlib import Path
+        check_outputs(plot=str(Path(args.plot).with_name(Path(args.plot).stem + "_final.png")))
     result = diagnose(ds, extra_effects=extra, cv=cv, dt_s=args.dt, library=library,
-                      progress=progress)
+                      progress=progress, base=base, forward=args.forward, start=start)
     print(result.table())
     if args.json:
         write_json(result.to_json_dict(), args.json)
         print(f"\nresult written to {args.json}")
     if args.plot:
-        plot_diagnosis(result, args.plot)
-        print(f"{'' if args.json else chr(10)}plot written to {args.plot}")
+        if args.forward:
+            from pathlib import Path
+
+            from penrisk.plotting.loop import plot_loop
+            plot_loop(result, path=args.plot)
+            final = Path(args.plot).with_name(Path(args.plot).stem + "_final.png")
+            plot_diagnosis(result.final, final)
+            print(f"{'' if args.json else chr(10)}plot of the path written to {args.plot}, "
+                  f"diagnosis of the selected model to {final}")
+        else:
+            plot_diagnosis(result, args.plot)
+            print(f"{'' if args.json else chr(10)}plot written to {args.plot}")
     return 0

@@ -1,0 +1,118 @@
+"""Diagnose step by step: from a base model that already has an effect, and forward
+selection until nothing more is significant.
+
+The two hidden forces are written here, in the test (a hard surface layer and a hard lens
+at one depth), not taken from the effect library; two library effects stand by as decoys.
+"""
+
+import json
+import textwrap
+
+import pytest
+
+import penrisk.cli
+from conftest import FULL
+from penrisk.calibration import diagnose, synthetic_campaign
+from penrisk.calibration.diagnose import FIT_AT_NOISE
+from penrisk.effects.registry import Model
+from penrisk.effects.user import load_effects_file
+
+N_TESTS = 14 if FULL else 10
+CV = "loo" if FULL else 3
+DECOYS = ["rate_strength"]  # each decoy costs a compiled variant per step
+
+CRUST = textwrap.dedent('''\
+    import math
+    import penrisk
+
+    @penrisk.effect(name="crust", params={"F0": (500.0, 0.0, 2e4), "h": (0.05, 0.005, 0.5)},
+                    reference="test: a hard surface layer, F0 exp(-z / h)")
+    def crust(z, v, theta):
+        return theta[0] * math.exp(-z / theta[1]) if v > 0.0 else 0.0
+    ''')
+# A hard lens between 0.15 and 0.20 m (edges 4 mm wide), force F while moving down.  Weaker
+# than the crust: forward selection adds one effect at a time, so two effects that each
+# hide the other's gain (similar sizes, one misfit shifting the whole trace) would stop it
+# at the first step (the residual profile still shows both then).
+LENS = textwrap.dedent('''\
+    import math
+    import penrisk
+
+    @penrisk.effect(name="lens", params={"F": (500.0, 0.0, 2e4)},
+                    reference="test: a hard lens between 0.15 and 0.20 m")
+    def lens(z, v, theta):
+        inside = 1.0 / (1.0 + math.exp(-(z - 0.15) / 0.004)) - \\
+            1.0 / (1.0 + math.exp(-(z - 0.20) / 0.004))
+        return theta[0] * inside if v > 0.0 else 0.0
+    ''')
+
+
+@pytest.fixture(scope="module")
+def two_hidden(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("forward")
+    (tmp / "crust.py").write_text(CRUST)
+    (tmp / "lens.py").write_text(LENS)
+    crust = load_effects_file(tmp / "crust.py")[0]
+    lens = load_effects_file(tmp / "lens.py")[0]
+    camp = synthetic_campaign(tmp / "drops", effect=Model([crust, lens]),
+                              theta=[3000.0, 0.05, 900.0], n_tests=N_TESTS, v0=(5.0, 10.0),
+                              series=True, seed=31)
+    return tmp, camp, crust, lens
+
+
+@pytest.fixture(scope="module")
+def forward(two_hidden):
+    _, camp, crust, lens = two_hidden
+    return diagnose(camp.path, [crust, lens], cv=CV, library=DECOYS, forward=True)
+
+
+def test_forward_selection_adds_both_hidden_forces_then_stops(forward):
+    f = forward
+    added = [p["added"] for p in f.path]
+    assert added[0] is None and f.path[0]["effects"] == []
+    assert sorted(added[1:]) == ["crust", "lens"], added  # both, no decoy, then it stops
+    assert f.path[-1]["effects"] == added[1:]
+    scores = [p["score_cv"] for p in f.path]
+    assert scores[0] > 3 * FIT_AT_NOISE
+    assert scores[1] < 0.8 * scores[0] and scores[2] < 0.8 * scores[1]
+    assert scores[-1] <= FIT_AT_NOISE
+    # the last step found nothing more: every decoy left is not significant
+    assert f.final.candidates and not f.final.significant
+    assert {c.effect for c in f.final.candidates} == set(DECOYS)
+    # the fitted model carries the hidden forces' values back
+    fitted = dict(zip(f.model.param_names, f.model.theta))
+    assert fitted["crust.F0"] == pytest.approx(3000.0, rel=0.25)
+    assert fitted["lens.F"] == pytest.approx(900.0, rel=0.25)
+    # the story names the steps in order, and the JSON has the path as specified
+    v = f.verdict
+    assert v.index(f"adding {added[1]}") < v.index(f"adding {added[2]}")
+    assert "nothing more is significant" in v and "noise level" in v
+    j = f.to_json_dict()
+    json.dumps(j, allow_nan=False)
+    assert [p["added"] for p in j["path"]] == added
+    assert set(j["path"][0]) >= {"added", "effects", "score_cv"}
+    assert len(j["steps"]) == len(f.path)
+
+
+def test_loop_picture(forward, tmp_path):
+    from penrisk.plotting.loop import plot_loop
+    fig = plot_loop(forward, path=tmp_path / "loop.png")
+    assert len(fig.axes) == 3
+    assert (tmp_path / "loop.png").stat().st_size > 20_000
+
+
+def test_diagnose_from_a_base_model_finds_what_is_still_missing(two_hidden, capsys, tmp_path):
+    tmp, camp, _, _ = two_hidden
+    out = tmp_path / "d.json"
+    rc = penrisk.cli.main(["diagnose", str(camp.path), "--effect-file", str(tmp / "crust.py"),
+                           "--candidate-file", str(tmp / "lens.py"), "--candidate-file",
+                           str(tmp / "crust.py"), "--library", "none", "--cv", "3", "--quiet",
+                           "--json", str(out)])
+    assert rc == 0
+    d = json.loads(out.read_text())
+    assert d["baseline"]["effects"] == ["crust"]
+    # the base's own effect is no candidate; the lens is, and it is significant
+    assert [c["effect"] for c in d["candidates"]] == ["lens"]
+    assert d["candidates"][0]["significant"]
+    assert d["candidates"][0]["model"] == "crust+lens"
+    assert "`lens`" in d["verdict"] and "model crust" in d["verdict"]
