@@ -116,3 +116,21 @@ def test_diagnose_from_a_base_model_finds_what_is_still_missing(two_hidden, caps
     assert d["candidates"][0]["significant"]
     assert d["candidates"][0]["model"] == "crust+lens"
     assert "`lens`" in d["verdict"] and "model crust" in d["verdict"]
+
+
+def test_cli_forward_from_a_base_model_writes_the_path_and_the_loop_picture(two_hidden,
+                                                                           tmp_path, capsys):
+    tmp, camp, _, _ = two_hidden
+    out, png = tmp_path / "f.json", tmp_path / "loop.png"
+    rc = penrisk.cli.main(["diagnose", str(camp.path), "--effect-file", str(tmp / "crust.py"),
+                           "--candidate-file", str(tmp / "lens.py"), "--library", "none",
+                           "--cv", "3", "--quiet", "--forward", "--json", str(out),
+                           "--plot", str(png)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "forward selection" in text and "crust+lens" in text
+    d = json.loads(out.read_text())
+    assert [p["added"] for p in d["path"]] == [None, "lens"]
+    assert d["path"][0]["effects"] == ["crust"] and d["path"][1]["effects"] == ["crust", "lens"]
+    assert "no candidate is left to try" in d["verdict"]
+    assert png.stat().st_size > 20_000 and (tmp_path / "loop_final.png").stat().st_size > 20_000

@@ -101,21 +101,22 @@ class ForwardResult:
 
 def _story(path: list[dict], last: DiagnoseResult) -> str:
     start = path[0]
-    words = [f"Starting from {'the baseline' if not start['effects'] else 'the model ' + start['model']}"
-             f" (cross-validated score {start['score_cv']:.3g})"]
+    text = (f"Starting from {'the baseline' if not start['effects'] else 'the model ' + start['model']}"
+            f" (cross-validated score {start['score_cv']:.3g})")
+    steps = []
     for prev, p in zip(path, path[1:]):
-        words.append(f"adding {p['added']} lowered it to {p['score_cv']:.3g} "
-                     f"({p['score_cv'] / prev['score_cv'] - 1:+.0%}"
-                     + (f", depth RMSE {prev['rmse'].get('depth_m', math.nan):.3g} -> "
-                        f"{p['rmse'].get('depth_m', math.nan):.3g} m" if 'depth_m' in p['rmse'] else "")
-                     + ")")
-    text = ", then ".join(words[:1] + words[1:]) if len(words) > 1 else words[0]
-    if len(path) == 1:
+        depth = (f", depth RMSE {prev['rmse']['depth_m']:.3g} -> {p['rmse']['depth_m']:.3g} m"
+                 if "depth_m" in p["rmse"] and "depth_m" in prev["rmse"] else "")
+        steps.append(f"adding {p['added']} lowered it to {p['score_cv']:.3g} "
+                     f"({p['score_cv'] / prev['score_cv'] - 1:+.0%}{depth})")
+    if steps:
+        text += ", " + ", then ".join(steps)
+    else:
         text += ", no candidate is significant, so nothing was added"
     best = last.best
     if best is not None and not best.significant:
-        text += (f"; nothing more is significant (the best remaining, {best.effect}, would "
-                 f"change it by {-best.improvement:+.0%})")
+        text += (f"; nothing more is significant (the best remaining, {best.effect}, changes "
+                 f"it by {-best.improvement:+.1%})")
     elif best is None:
         text += "; no candidate is left to try"
     from penrisk.calibration.diagnose import FIT_AT_NOISE

@@ -163,7 +163,10 @@ def _run_chunks(cfg, part, client, progress):
     done = cfg.samples - sum(i1 - i0 for _, i0, i1 in todo)
     if not todo:
         return
-    from tqdm.auto import tqdm
+    if progress:
+        from tqdm.auto import tqdm
+    else:  # tqdm.auto warns in a notebook without ipywidgets, even for a hidden bar
+        from tqdm import tqdm
     bar = tqdm(total=cfg.samples, initial=done, unit="impact", desc=cfg.name,
                disable=not progress, smoothing=0.1, dynamic_ncols=True)
     try:

@@ -54,7 +54,10 @@ def plot_loop(forward, path=None, title: str | None = None):
     ax_s.plot(x, [p["score_cv"] for p in steps], "s--", color=_COLOURS[1],
               label="cross-validated")
     ax_s.axhline(1.0, color="0.5", lw=0.8, ls=":", label="noise level")
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
     ax_s.set_yscale("log")
+    ax_s.yaxis.set_major_formatter(ScalarFormatter())
+    ax_s.yaxis.set_minor_formatter(NullFormatter())
     ax_s.set_xticks(x, labels, rotation=20)
     ax_s.set_ylabel("score (RMS residual / sigma)")
     ax_s.set_title("score along the path")
@@ -79,7 +82,8 @@ def plot_loop(forward, path=None, title: str | None = None):
     qs = [q for q in quantities if not q.startswith("series")][:3]
     width = 0.8 / max(1, 2 * len(qs))
     for k, q in enumerate(qs):
-        for j, (res, alpha, tag) in enumerate(((before, 0.45, labels[0]), (after, 1.0, labels[-1]))):
+        for j, (res, alpha, tag) in enumerate(((before, 0.45, steps[0]["model"]),
+                                               (after, 1.0, steps[-1]["model"]))):
             vals = [t["normalized"].get(q, math.nan) for t in res.tests]
             pos = np.arange(len(ids)) + (2 * k + j - len(qs) + 0.5) * width
             ax_t.bar(pos, vals, width=width, color=_COLOURS[k % len(_COLOURS)], alpha=alpha,
@@ -88,7 +92,7 @@ def plot_loop(forward, path=None, title: str | None = None):
     ax_t.axhline(0, color="0.4", lw=0.8)
     ax_t.set_xticks(np.arange(len(ids)), ids, rotation=90, fontsize=7)
     ax_t.set_ylabel("residual / sigma (predicted - measured)")
-    ax_t.set_title(f"per test: {labels[0]} (pale) and {labels[-1]}")
+    ax_t.set_title(f"per test: {steps[0]['model']} (pale) and {steps[-1]['model']}")
     ax_t.legend(fontsize=7, ncol=2)
     fig.suptitle(title or f"{before.campaign_name}: from {steps[0]['model']} to "
                           f"{steps[-1]['model']}")
