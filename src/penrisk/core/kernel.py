@@ -132,8 +132,12 @@ def _soil(z, v, z_max, table, at, drag_b, f_ms0, k_s, k_ser0, fric_c, body_lengt
     if BEARING_VARIES:
         row = row_values(table, at)
         theta = theta_values(table, at)
-        k_load = series_stiffness(f_ms0 * bearing_factor(z, v, row, theta), k_s)
-        k_env = series_stiffness(f_ms0 * bearing_factor(z_max, v, row, theta), k_s)
+        # The bearing reads the loading stiffness at z while loading (z >= z_max) and at
+        # z_max while unloading: both are its value at max(z, z_max), so one evaluation of
+        # the factor (and one division) serves both branches with the same numbers.
+        z_k = z if z >= z_max else z_max
+        k_load = series_stiffness(f_ms0 * bearing_factor(z_k, v, row, theta), k_s)
+        k_env = k_load
     else:
         k_load = k_ser0
         k_env = k_ser0
