@@ -458,3 +458,18 @@ def test_sensitivity_ranks_effect_parameters_like_any_input(tmp_path):
     assert set(res.input_names) == {"impact.v0_mps", "layer.k", "layer.unused"}
     assert res.index("depth_m", "layer.k") > 0.5
     assert abs(res.index("depth_m", "layer.unused")) < 1e-12
+
+
+def test_resume_refuses_chunks_of_another_penrisk_version(tmp_path):
+    from penrisk.campaign import ResumeError, load_campaign, run_campaign
+    from penrisk.campaign.runner import _write_manifest, partial_dir
+    cfg_path = _campaign(tmp_path, '[soils.s]\npreset = "mars-dem"\n', "s = 1.0")
+    out = tmp_path / "r.nc"
+    part = partial_dir(out)
+    part.mkdir()
+    _write_manifest(part, load_campaign(cfg_path))
+    manifest = json.loads((part / "manifest.json").read_text())
+    manifest["penrisk_version"] = "0.0.9"
+    (part / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ResumeError, match=r"penrisk_version \(0.0.9 -> "):
+        run_campaign(load_campaign(cfg_path), out, resume=True, progress=False)

@@ -213,7 +213,9 @@ def _check_manifest(cfg: CampaignConfig, part: Path, growing: bool) -> None:
     except (FileNotFoundError, json.JSONDecodeError):
         raise ResumeError(f"{part} has no readable manifest.json; delete it to start afresh") from None
     new = _manifest(cfg)
-    changed = [k for k in ("config_hash", "seed", "samples", "sampler", "chunk_size")
+    # The penrisk version too: chunks of another version may hold other numbers.
+    changed = [k for k in ("config_hash", "seed", "samples", "sampler", "chunk_size",
+                           "penrisk_version")
                if old.get(k) != new[k] and not (growing and k == "samples")]
     if changed:
         details = ", ".join(f"{k} ({old.get(k)} -> {new[k]})" if k != "config_hash"
