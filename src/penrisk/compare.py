@@ -96,8 +96,8 @@ def predict_campaign(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None, mo
     model : penrisk.Model, optional
         The model variant (effects switched on); default :data:`penrisk.BASELINE`.
     theta : sequence of float, optional
-        The model's effect parameters, in ``model.param_names`` order; default their
-        initial values.  The same for every test.
+        The model's effect parameters, in ``model.param_names`` order; default the
+        model's own values (``model.theta``).  The same for every test.
     dt_s : float
         RK23 step [s].
     trace : bool

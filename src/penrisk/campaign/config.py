@@ -510,8 +510,7 @@ def _model(table, effects, prior_effects, file_values):
             seen.add(e.name)
             chosen.append(e)
     model = Model(chosen, file_values)
-    raw = {k: v for k, v in table.items() if "." in k}
-    dists = _effect_dists(model, {k: v for k, v in raw.items()}, "model")
+    dists = _effect_dists(model, {k: v for k, v in table.items() if "." in k}, "model")
     fixed = {k: d.params["value"] for k, d in dists.items() if d.is_fixed}
     return model.with_values(fixed), {k: d for k, d in dists.items() if not d.is_fixed}
 
@@ -522,12 +521,9 @@ def _effect_dists(model: Model, raw: dict, where: str) -> dict[str, Distribution
     out = {}
     bounds = dict(zip(model.param_names, model.param_bounds))
     for key, spec in raw.items():
-        if isinstance(spec, Distribution):
-            d = spec
-        else:
-            if key not in bounds:
-                raise CampaignConfigError(f"{where}.{key}: {model.unknown_parameter_message(key)}")
-            d = parse_distribution(spec, f"{where}.{key}")
+        if key not in bounds:
+            raise CampaignConfigError(f"{where}.{key}: {model.unknown_parameter_message(key)}")
+        d = parse_distribution(spec, f"{where}.{key}")
         lo, hi = bounds[key]
         if d.is_fixed:
             try:

@@ -100,10 +100,6 @@ class ModelFile:
                                                 source=f"calibrated, {self.path}")
         return out
 
-    @property
-    def text(self) -> str:
-        return self.path.read_text()
-
 
 def _version_tuple(text: str) -> tuple[int, ...]:
     parts = []
