@@ -473,3 +473,17 @@ def test_resume_refuses_chunks_of_another_penrisk_version(tmp_path):
     (part / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(ResumeError, match=r"penrisk_version \(0.0.9 -> "):
         run_campaign(load_campaign(cfg_path), out, resume=True, progress=False)
+
+
+def test_diagnose_takes_a_model_file_as_its_base(calibrated, tmp_path):
+    tmp, camp, _, files, cal = calibrated
+    out = tmp_path / "d.json"
+    assert _main(["diagnose", camp.path, "--model", files["model"], "--library",
+                  "added_mass", "--cv", 3, "--quiet", "--json", out]) == 0
+    d = json.loads(out.read_text())
+    assert d["baseline"]["effects"] == ["crust"]
+    # the crust the file carries explains the data: its calibration starts from the fit
+    # and stays at the noise level, and the decoy adds nothing
+    assert d["baseline"]["score"] == pytest.approx(cal["score"], rel=0.02)
+    assert [c["effect"] for c in d["candidates"]] == ["added_mass"]
+    assert not d["candidates"][0]["significant"]
