@@ -3,15 +3,6 @@
 
 from __future__ import annotations
 
-MODEL_HELP = """\
-model (the same options in every command):
-  --effect NAME          switch a library effect on (repeatable)
-  --effect-file FILE.py  switch on every effect a user file declares (repeatable)
-  --model FILE.toml      a model file (penrisk calibrate --export-model): effects, values,
-                         fitted soils
-  --set EFFECT.PARAM=V   an effect parameter's value, e.g. --set depth_hardening.h=0.3
-"""
-
 
 def add_model_arguments(p, *, sets: bool = True, what: str = "the model") -> None:
     """Add the model options to parser ``p`` (``sets``: also ``--set``)."""
