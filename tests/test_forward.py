@@ -101,29 +101,13 @@ def test_loop_picture(forward, tmp_path):
     assert (tmp_path / "loop.png").stat().st_size > 20_000
 
 
-def test_diagnose_from_a_base_model_finds_what_is_still_missing(two_hidden, capsys, tmp_path):
-    tmp, camp, _, _ = two_hidden
-    out = tmp_path / "d.json"
-    rc = penrisk.cli.main(["diagnose", str(camp.path), "--effect-file", str(tmp / "crust.py"),
-                           "--candidate-file", str(tmp / "lens.py"), "--candidate-file",
-                           str(tmp / "crust.py"), "--library", "none", "--cv", "3", "--quiet",
-                           "--json", str(out)])
-    assert rc == 0
-    d = json.loads(out.read_text())
-    assert d["baseline"]["effects"] == ["crust"]
-    # the base's own effect is no candidate; the lens is, and it is significant
-    assert [c["effect"] for c in d["candidates"]] == ["lens"]
-    assert d["candidates"][0]["significant"]
-    assert d["candidates"][0]["model"] == "crust+lens"
-    assert "`lens`" in d["verdict"] and "model crust" in d["verdict"]
-
-
 def test_cli_forward_from_a_base_model_writes_the_path_and_the_loop_picture(two_hidden,
                                                                            tmp_path, capsys):
     tmp, camp, _, _ = two_hidden
     out, png = tmp_path / "f.json", tmp_path / "loop.png"
     rc = penrisk.cli.main(["diagnose", str(camp.path), "--effect-file", str(tmp / "crust.py"),
-                           "--candidate-file", str(tmp / "lens.py"), "--library", "none",
+                           "--candidate-file", str(tmp / "lens.py"), "--candidate-file",
+                           str(tmp / "crust.py"), "--library", "none",
                            "--cv", "3", "--quiet", "--forward", "--json", str(out),
                            "--plot", str(png)])
     assert rc == 0
@@ -133,4 +117,12 @@ def test_cli_forward_from_a_base_model_writes_the_path_and_the_loop_picture(two_
     assert [p["added"] for p in d["path"]] == [None, "lens"]
     assert d["path"][0]["effects"] == ["crust"] and d["path"][1]["effects"] == ["crust", "lens"]
     assert "no candidate is left to try" in d["verdict"]
+    # step 0 diagnosed from the base: its own effect is no candidate, the lens is, and
+    # it is significant
+    first = d["steps"][0]
+    assert first["base"] == "crust"
+    assert [c["effect"] for c in first["candidates"]] == ["lens"]
+    assert first["candidates"][0]["significant"]
+    assert first["candidates"][0]["model"] == "crust+lens"
+    assert "`lens`" in first["verdict"] and "model crust" in first["verdict"]
     assert png.stat().st_size > 20_000 and (tmp_path / "loop_final.png").stat().st_size > 20_000

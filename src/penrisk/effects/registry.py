@@ -291,9 +291,12 @@ class Model:
             for hook, fn in e.hooks.items():
                 alias = f"_effect_{i}_{hook}"
                 if e.source_file:
+                    from penrisk.effects.user import content_addressed_copy
+                    copy = content_addressed_copy(Path(e.source_file).read_text(),
+                                                  Path(e.source_file).name)
                     lines += [
                         "from penrisk.effects.user import load_effect_function as _load",
-                        f"{alias} = _load({e.source_file!r}, {e.name!r})",
+                        f"{alias} = _load({str(copy)!r}, {e.name!r})",
                     ]
                 else:
                     lines.append(f"from {fn.__module__} import {fn.__name__} as {alias}")

@@ -65,6 +65,24 @@ def load_effects_file(path: str | Path) -> list[Effect]:
     return effects
 
 
+def content_addressed_copy(text: str, filename: str) -> Path:
+    """A copy of an effect file's ``text`` in penrisk's cache, at a path named by its hash.
+
+    Generated kernels import user effects from here rather than from where the user keeps
+    the file: the same text then gives the same kernel source wherever the file lies (a
+    moved file, a fresh temporary directory), and numba's disk cache is hit instead of
+    compiling the variant again."""
+    from penrisk.effects.registry import cache_dir
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    p = cache_dir().parent / "effect_files" / digest / filename
+    if not p.is_file():
+        p.parent.mkdir(parents=True, exist_ok=True)
+        tmp = p.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, p)  # atomic: concurrent workers never import half a file
+    return p
+
+
 def effect_from_source(path: str, text: str, name: str) -> Effect:
     """Effect ``name`` of the user file ``path`` whose text is ``text``.
 
@@ -72,16 +90,9 @@ def effect_from_source(path: str, text: str, name: str) -> Effect:
     dask worker elsewhere, or a file edited since) the text is written once into penrisk's
     cache under its hash and loaded from there, so the effect is always the one that was
     sent."""
-    from penrisk.effects.registry import cache_dir
     p = Path(path)
     if not (p.is_file() and p.read_text() == text):
-        digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-        p = cache_dir().parent / "effect_files" / digest / Path(path).name
-        if not p.is_file():
-            p.parent.mkdir(parents=True, exist_ok=True)
-            tmp = p.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(text)
-            os.replace(tmp, p)
+        p = content_addressed_copy(text, Path(path).name)
     for e in load_effects_file(p):
         if e.name == name:
             return e
