@@ -200,6 +200,12 @@ BAD = {
                     r"campaign.sampler = 'sobel' \(did you mean 'sobol'\?\)"),
     "rock abundance": ("rock_abundance = 0.30", "rock_abundance = 1.5",
                        r"terrains.rock_strewn.rock_abundance = 1.5 must be in \[0, 1\)"),
+    "soil mix not summing to 1": ("soils = {drift = 0.4, crusty = 0.6}",
+                                  "soils = {drift = 0.4, crusty = 0.5}",
+                                  r"terrains.rock_free_plains.soils weights sum to 0.9: .* "
+                                  r"must sum to 1"),
+    "boolean as text": ("no_bottoming = true", 'no_bottoming = "false"',
+                        r"success.no_bottoming = 'false' must be true or false"),
 }
 
 
@@ -308,4 +314,7 @@ def test_bad_dask_address_is_refused_before_anything_is_written(tmp_path):
         run_campaign(cfg, tmp_path / "d.nc", dask="local:two", progress=False)
     with pytest.raises(ResumeError, match="use local:N or a scheduler address"):
         run_campaign(cfg, tmp_path / "d.nc", dask="myhost:8786", progress=False)
+    for n in ("0", "-1"):  # these waited forever for a worker
+        with pytest.raises(ResumeError, match="needs at least one worker"):
+            run_campaign(cfg, tmp_path / "d.nc", dask=f"local:{n}", progress=False)
     assert not partial_dir(tmp_path / "d.nc").exists()

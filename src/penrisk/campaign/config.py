@@ -288,6 +288,13 @@ def _int(value, where, minimum):
     return value
 
 
+def _bool(value, where):
+    if not isinstance(value, bool):
+        raise CampaignConfigError(f"{where} = {value!r} must be true or false (a TOML boolean, "
+                                  "not a string)")
+    return value
+
+
 def _num(value, where):
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise CampaignConfigError(f"{where} = {value!r} must be a finite number")
@@ -366,7 +373,7 @@ def _parse(path: Path, text: str, data: dict, overrides: str = "") -> CampaignCo
         depth_min_m=_num(_require(succ, "depth_min_m", "success"), "success.depth_min_m"),
         depth_max_m=_num(_require(succ, "depth_max_m", "success"), "success.depth_max_m"),
         payload_max_g=_num(_require(succ, "payload_max_g", "success"), "success.payload_max_g"),
-        no_bottoming=bool(succ.get("no_bottoming", True)),
+        no_bottoming=_bool(succ.get("no_bottoming", True), "success.no_bottoming"),
     )
     if not success.depth_min_m < success.depth_max_m:
         raise CampaignConfigError(f"success depth window [{success.depth_min_m:g}, "
@@ -417,8 +424,13 @@ def _parse(path: Path, text: str, data: dict, overrides: str = "") -> CampaignCo
                 raise CampaignConfigError(f"{where}.soils.{s} = {w:g} must be >= 0")
             weights[s] = w
         total = sum(weights.values())
-        if total <= 0:
-            raise CampaignConfigError(f"{where}.soils weights sum to 0")
+        # Fractions of the terrain's area: a mix that does not add up is a typo, not
+        # something to rescale silently.
+        if abs(total - 1.0) > 1e-6:
+            raise CampaignConfigError(
+                f"{where}.soils weights sum to {total:g}: they are the fractions of the "
+                f"terrain covered by each soil class and must sum to 1, e.g. "
+                "{loose = 0.7, crusty = 0.3}")
         k = _num(t.get("rock_abundance", 0.0), f"{where}.rock_abundance")
         if not 0.0 <= k < 1.0:
             raise CampaignConfigError(f"{where}.rock_abundance = {k:g} must be in [0, 1) "

@@ -252,6 +252,9 @@ def _connect(address: str):
         except ValueError:
             raise ResumeError(f"--dask {address!r}: use local:N with N worker processes, "
                               "or tcp://HOST:PORT") from None
+        if n < 1:  # a cluster without workers would wait for one forever
+            raise ResumeError(f"--dask {address!r}: a local cluster needs at least one worker "
+                              "process (local:N with N >= 1)")
         # One numba thread per worker process: parallelism comes from the processes, and a
         # parallel kernel inside a dask worker would fight its threads.  Set through the
         # nanny's env, never in this process: numba refuses a changed NUMBA_NUM_THREADS
