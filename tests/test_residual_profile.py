@@ -84,6 +84,22 @@ def total_se(prof, after=True):
                     np.asarray(prof[f"{key}_se_coefficients_N"], dtype=float))
 
 
+def assert_profile_is_the_hidden_force(prof, force, size_N, inside, clear):
+    """Significantly positive in the bins ``inside`` the hidden force, nothing significant
+    in the bins ``clear`` of it, and of its size bin by bin: once Cd and Cms are refitted
+    around it, what is left is the hidden force itself (bins of 3 tests or more)."""
+    lo, hi = np.array(prof["depth_lo_m"]), np.array(prof["depth_hi_m"])
+    f_after = np.array(prof["force_after_soil_refit_N"], dtype=float)
+    sig = np.array(prof["significant_after_soil_refit"])
+    assert inside.any() and sig[inside].all() and (f_after[inside] > 0).all()
+    assert not sig[clear].any(), list(zip(prof["depth_m"], f_after, prof["p_after_soil_refit"]))
+    expected = bin_average(force, lo, hi)
+    se = total_se(prof)
+    ok = np.array(prof["n_tests"]) >= 3
+    assert np.all(np.abs(f_after[ok] - expected[ok]) <= 4 * se[ok] + 0.03 * size_N), \
+        list(zip(prof["depth_m"], f_after, expected, se))
+
+
 @pytest.fixture(scope="module")
 def effects(tmp_path_factory):
     f = tmp_path_factory.mktemp("profile_effects") / "layers.py"
@@ -105,21 +121,11 @@ def test_surface_layer_sits_in_the_top_bins(crust):
     prof = d.residual_profile
     assert prof["available"]
     lo, hi = np.array(prof["depth_lo_m"]), np.array(prof["depth_hi_m"])
-    f_after = np.array(prof["force_after_soil_refit_N"], dtype=float)
-    n = np.array(prof["n_tests"])
-    sig = np.array(prof["significant_after_soil_refit"])
-    top = hi <= CRUST_H_M + 1e-9
     deep = lo >= CRUST_H_M + 5 * EDGE_WIDTH_M
-    # significantly positive in the layer, nothing significant well below it
-    assert top.any() and sig[top].all() and (f_after[top] > 0).all()
-    assert not sig[deep].any(), list(zip(prof["depth_m"], f_after, prof["p_after_soil_refit"]))
-    # and of the hidden force's size, bin by bin: once Cd and Cms are refitted around the
-    # layer, what is left is the hidden force itself (bins of 3 tests or more)
+    assert_profile_is_the_hidden_force(prof, crust_force, CRUST_F0_N,
+                                       inside=hi <= CRUST_H_M + 1e-9, clear=deep)
     expected = bin_average(crust_force, lo, hi)
-    se = total_se(prof)
-    ok = n >= 3
-    assert np.all(np.abs(f_after[ok] - expected[ok]) <= 4 * se[ok] + 0.03 * CRUST_F0_N), \
-        list(zip(prof["depth_m"], f_after, expected, se))
+    ok = np.array(prof["n_tests"]) >= 3
     # the refit gives the true soil coefficients back (the calibration had moved them)
     for soil, c in prof["soil_refit"].items():
         assert c["Cms_refit"] == pytest.approx(camp.truth[f"{soil}.Cms"], rel=0.05)
@@ -177,18 +183,10 @@ def test_lens_is_located_at_its_depth(effects, tmp_path):
     base = calibrate(camp.path, cv=None)
     prof = residual_profile(base)
     lo, hi = np.array(prof["depth_lo_m"]), np.array(prof["depth_hi_m"])
-    f_after = np.array(prof["force_after_soil_refit_N"], dtype=float)
-    n = np.array(prof["n_tests"])
-    sig = np.array(prof["significant_after_soil_refit"])
-    inside = (lo >= LENS_TOP_M - 1e-9) & (hi <= LENS_BOTTOM_M + 1e-9)
-    clear = (hi <= LENS_TOP_M - 5 * EDGE_WIDTH_M) | (lo >= LENS_BOTTOM_M + 5 * EDGE_WIDTH_M)
-    assert inside.any() and sig[inside].all() and (f_after[inside] > 0).all()
-    assert not sig[clear].any(), list(zip(prof["depth_m"], f_after, prof["p_after_soil_refit"]))
-    expected = bin_average(lens_force, lo, hi)
-    se = total_se(prof)
-    ok = n >= 3
-    assert np.all(np.abs(f_after[ok] - expected[ok]) <= 4 * se[ok] + 0.03 * LENS_F_N), \
-        list(zip(prof["depth_m"], f_after, expected, se))
+    assert_profile_is_the_hidden_force(
+        prof, lens_force, LENS_F_N,
+        inside=(lo >= LENS_TOP_M - 1e-9) & (hi <= LENS_BOTTOM_M + 1e-9),
+        clear=(hi <= LENS_TOP_M - 5 * EDGE_WIDTH_M) | (lo >= LENS_BOTTOM_M + 5 * EDGE_WIDTH_M))
     loc = prof["localisation"]["runs"][0]
     assert (loc["core_from_m"], loc["core_to_m"]) == pytest.approx((LENS_TOP_M, LENS_BOTTOM_M))
     assert loc["sign"] == 1

@@ -68,7 +68,7 @@ from pathlib import Path
 import numpy as np
 
 from penrisk._util import did_you_mean, read_toml
-from penrisk.campaign.distributions import Distribution, DistributionError, parse_distribution, support
+from penrisk.campaign.distributions import Distribution, parse_distribution, support
 from penrisk.effects.registry import Model, get_effect
 from penrisk.errors import InputError
 from penrisk.parameters import LoadLimiter, Probe, Soil, Solver
@@ -600,7 +600,6 @@ def _prior_class(name: str, prior_path: Path, where: str):
     The prior is ``[prior] params, space, lower, upper, mean, cov`` (in the coordinates of
     the fit), or, as written before effect parameters could be carried, ``params``,
     ``mean_log`` and ``cov_log`` (Cd and Cms in log space, unbounded)."""
-    from penrisk.calibration.fit import CD_BOUNDS, CMS_BOUNDS
     from penrisk.model.file import load_effect_files
 
     d = read_toml(prior_path, CampaignConfigError, f"{where}.prior: file")

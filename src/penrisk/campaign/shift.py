@@ -63,7 +63,6 @@ def risk_shift(before, after, labels: tuple[str, str] = ("before", "after"),
         raise QueryError(f"the two results have other terrains or designs ({sorted(ca)} against "
                          f"{sorted(cb)}): compare runs of one campaign config")
     keys = list(ca)
-    n = len(keys)
     data = {}
 
     def per_result(fn):
