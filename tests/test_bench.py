@@ -9,7 +9,7 @@ from penrisk.core.layout import DT, N_INPUTS
 from penrisk.core.stability import SAFETY, check_step, max_stable_dt
 from penrisk.presets import LAB, MARS_DEM, MML, WF34
 from penrisk.simulate import rows_from_table
-from penrisk.stepsize import BASE_DT_S, choose_dt, estimated_depth_error
+from penrisk.core.stepsize import BASE_DT_S, choose_dt, estimated_depth_error
 
 LAB_V0 = np.array([3.0, 6.5, 9.6, 10.0])
 MML_V0 = np.array([40.0, 50.0, 60.0])  # 60 m/s bottoms the limiter out
@@ -129,7 +129,7 @@ def test_choose_dt_takes_the_largest_admissible_step():
     # Doubling any chosen step breaks either the stability margin or the error estimate.
     bigger = 2 * dt
     too_big = (bigger > SAFETY * max_stable_dt(rows)) | (estimated_depth_error(rows, bigger) > 1e-6)
-    from penrisk.stepsize import largest_stable_dt
+    from penrisk.core.stepsize import largest_stable_dt
     too_big |= bigger > largest_stable_dt(rows)
     assert too_big.all()
 

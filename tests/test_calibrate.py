@@ -17,12 +17,12 @@ import penrisk
 import penrisk.cli
 from conftest import FULL
 from penrisk.calibration import calibrate, synthetic_campaign
-from penrisk.calibration.evaluate import CampaignEvaluator, soils_of_campaign, trace_noise
-from penrisk.compare import compare_campaign, predict_campaign
+from penrisk.calibration.evaluate import CampaignEvaluator, soils_of_drop_tests, trace_noise
+from penrisk.compare import compare_drop_tests, predict_drop_tests
 from penrisk.effects.registry import Effect, EffectError
 from penrisk.effects.user import load_effects_file
 from penrisk.errors import InputError
-from penrisk.measurements import read_campaign, read_soils, write_campaign
+from penrisk.measurements import read_drop_tests, read_soils, write_drop_tests
 
 N_TESTS = 16 if FULL else 10
 CV = "loo" if FULL else 3
@@ -52,13 +52,13 @@ def noisy_fit(noisy):
 
 def test_evaluator_reproduces_compare_and_runs_one_kernel_call(noisy):
     """With point interpolation the calibration's predictions are compare's, to the bit."""
-    ds = read_campaign(noisy.path)
-    ev = CampaignEvaluator(ds, penrisk.BASELINE, soils_of_campaign(ds), dt_s=1e-5,
+    ds = read_drop_tests(noisy.path)
+    ev = CampaignEvaluator(ds, penrisk.BASELINE, soils_of_drop_tests(ds), dt_s=1e-5,
                            max_trace_points=None, trace_average=False, t_max_s=2.0)
-    cd = np.array([[[s.Cd, s.Cms] for s in soils_of_campaign(ds).values()]])
+    cd = np.array([[[s.Cd, s.Cms] for s in soils_of_drop_tests(ds).values()]])
     out, pred = ev.run(cd, np.zeros((1, 0)))
     assert ev.n_calls == 1
-    ref = predict_campaign(ds, dt_s=1e-5)
+    ref = predict_drop_tests(ds, dt_s=1e-5)
     e = ev.elements
     for q in ("depth_m", "payload_peak_g", "nose_peak_g", "crush_mm"):
         sel = e.quantity == q
@@ -135,9 +135,9 @@ def test_export_soils_then_compare_gives_the_fitted_rmse(noisy, noisy_fit, tmp_p
     csv_path = noisy_fit.export_soils_csv(tmp_path / "soils.csv")
     soils = read_soils(csv_path)
     assert soils["wf34"].Cms == pytest.approx(noisy_fit.value("wf34.Cms"), rel=1e-12)
-    ds = read_campaign(noisy.path)
-    fitted = write_campaign(ds, tmp_path / "fitted", soils=soils)
-    cmp = compare_campaign(fitted, dt_s=5e-5)
+    ds = read_drop_tests(noisy.path)
+    fitted = write_drop_tests(ds, tmp_path / "fitted", soils=soils)
+    cmp = compare_drop_tests(fitted, dt_s=5e-5)
     for q in ("depth_m", "payload_peak_g", "nose_peak_g"):
         assert cmp.rmse[q] == pytest.approx(noisy_fit.rmse[q], rel=2e-3), q
 
@@ -226,11 +226,11 @@ def test_bad_inputs(tmp_path, capsys, monkeypatch, noisy):
     with pytest.raises(EffectError, match="finite bounds"):
         calibrate(noisy.path, [unbounded], cv=None)
     # a campaign with nothing measured
-    ds = read_campaign(noisy.path)
+    ds = read_drop_tests(noisy.path)
     table = {"tests": [{"test_id": "A", "soil": "wf34", "v0_mps": 5.0, "m_prim_kg": 33.2,
                         "m_payload_kg": 22.2, "f_lim_N": 6240.0}],
              "soils": {"wf34": penrisk.presets.WF34}}
-    empty_camp = write_campaign(table, tmp_path / "nothing")
+    empty_camp = write_drop_tests(table, tmp_path / "nothing")
     with pytest.raises(InputError, match="nothing was measured") as info:
         calibrate(empty_camp, cv=None)
     assert str(empty_camp.resolve()) in str(info.value)

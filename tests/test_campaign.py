@@ -9,12 +9,12 @@ import pytest
 import xarray as xr
 
 from penrisk.measurements import (
-    CampaignError,
-    campaign_impacts,
-    read_campaign,
+    DropTestError,
+    drop_test_impacts,
+    read_drop_tests,
     read_soils,
-    shipped_campaign_path,
-    write_campaign,
+    shipped_drop_tests_path,
+    write_drop_tests,
 )
 from penrisk.parameters import Soil
 from penrisk.presets import LAB, SYAR, WF34
@@ -60,15 +60,15 @@ def make(tmp_path, tests=TESTS, soils=SOILS, series=None, name="camp"):
 
 
 def error_of(path):
-    with pytest.raises(CampaignError) as info:
-        read_campaign(path)
+    with pytest.raises(DropTestError) as info:
+        read_drop_tests(path)
     return str(info.value)
 
 
 # --------------------------------------------------------------------- shipped Table 5
 
 def test_shipped_table5_reads():
-    ds = read_campaign(shipped_campaign_path("paper-table5"))
+    ds = read_drop_tests(shipped_drop_tests_path("paper-table5"))
     assert ds.sizes["test"] == 15
     assert list(ds["test_id"].values) == [f"T{i:02d}" for i in range(15)]
     assert np.isnan(ds.sel(test_id="T12")["depth_m"].item())
@@ -94,14 +94,14 @@ def test_shipped_table5_reads():
 
 
 def test_shipped_soils_match_presets():
-    soils = read_soils(shipped_campaign_path())
+    soils = read_soils(shipped_drop_tests_path())
     for name, preset in (("wf34", WF34), ("syar", SYAR)):
         s = soils[name]
         for f in ("rho_kgm3", "E_Pa", "nu", "mu", "phi_deg", "cohesion_Pa", "Cd", "Cms"):
             assert getattr(s, f) == getattr(preset, f), (name, f)
         assert s.S_number is None
     assert soils["syar-compacted"].Cms == 2 * SYAR.Cms
-    impacts = campaign_impacts(read_campaign(shipped_campaign_path()))
+    impacts = drop_test_impacts(read_drop_tests(shipped_drop_tests_path()))
     assert len(impacts) == 15
     assert impacts[12].probe.limiter.f_lim_N == 3310.0
     assert math.isclose(impacts[0].probe.ogive_radius_m, LAB.ogive_radius_m)
@@ -109,15 +109,15 @@ def test_shipped_soils_match_presets():
 
 
 def test_unknown_shipped_campaign():
-    with pytest.raises(CampaignError,
+    with pytest.raises(DropTestError,
                        match=r"no shipped campaign 'paper-table' \(did you mean 'paper-table5'"):
-        shipped_campaign_path("paper-table")
+        shipped_drop_tests_path("paper-table")
 
 
 # --------------------------------------------------------------------- reading, writing
 
 def test_synthetic_campaign_reads(tmp_path):
-    ds = read_campaign(make(tmp_path, series={"T02": SERIES}))
+    ds = read_drop_tests(make(tmp_path, series={"T02": SERIES}))
     assert list(ds["has_limiter"].values) == [True, False, True]
     assert np.isnan(ds["f_lim_N"].values[1])
     assert np.isnan(ds["depth_m"].values[2]) and np.isnan(ds["depth_m_sigma"].values[1])
@@ -132,22 +132,22 @@ def test_synthetic_campaign_reads(tmp_path):
     np.testing.assert_array_equal(ds["series_payload_g"].values[1], [0.0, 5.0, 7.5])
     assert np.isnan(ds["series_nose_g"].values[1, 1])
     assert np.isnan(ds["series_depth_m"].values).all()
-    impacts = campaign_impacts(ds)
+    impacts = drop_test_impacts(ds)
     assert impacts[1].probe.limiter is None
 
 
 def test_round_trip(tmp_path):
-    for src in (shipped_campaign_path(), make(tmp_path, series={"T02": SERIES, "T03": SERIES})):
-        ds = read_campaign(src)
-        out = write_campaign(ds, tmp_path / "out" / src.name)
-        again = read_campaign(out)
+    for src in (shipped_drop_tests_path(), make(tmp_path, series={"T02": SERIES, "T03": SERIES})):
+        ds = read_drop_tests(src)
+        out = write_drop_tests(ds, tmp_path / "out" / src.name)
+        again = read_drop_tests(out)
         a, b = ds.copy(), again.copy()
         a.attrs, b.attrs = {}, {}  # campaign_path differs; variable attrs must not
         xr.testing.assert_identical(a, b)
         assert again.attrs["campaign_name"] == ds.attrs["campaign_name"]
-        with pytest.raises(CampaignError, match="already holds a campaign"):
-            write_campaign(ds, out)
-        write_campaign(again, out, overwrite=True)
+        with pytest.raises(DropTestError, match="already holds a campaign"):
+            write_drop_tests(ds, out)
+        write_drop_tests(again, out, overwrite=True)
 
 
 def test_write_table(tmp_path):
@@ -160,7 +160,7 @@ def test_write_table(tmp_path):
                                Cms=math.nan, phi_deg=30.0)},
         "series": {"B": {"t_s": [0.0, 1e-3], "depth_m": [0.0, 0.06]}},
     }
-    ds = read_campaign(write_campaign(table, tmp_path / "syn"))
+    ds = read_drop_tests(write_drop_tests(table, tmp_path / "syn"))
     assert ds["gravity_mps2"].values.tolist() == [3.73, 9.80665]
     assert ds["series_depth_m"].values[1].tolist() == [0.0, 0.06]
     assert np.isnan(ds["soil_Cd"].values).all()
@@ -294,21 +294,21 @@ def test_series_not_increasing(tmp_path):
 
 def test_all_problems_reported_together(tmp_path):
     tests = set_cell(set_cell(TESTS, 1, "v0_mps", "-1"), 2, "m_payload_kg", "x")
-    with pytest.raises(CampaignError) as info:
-        read_campaign(make(tmp_path, tests=tests))
+    with pytest.raises(DropTestError) as info:
+        read_drop_tests(make(tmp_path, tests=tests))
     assert len(info.value.problems) == 2
     assert str(info.value).startswith("2 problems:")
 
 
 def test_impacts_need_cd_cms(tmp_path):
     soils = SOILS.replace(",Cd,Cms", "").replace(",1.4,30", "")
-    ds = read_campaign(make(tmp_path, soils=soils))
+    ds = read_drop_tests(make(tmp_path, soils=soils))
     assert np.isnan(read_soils(tmp_path / "camp")["sand"].Cd)
-    with pytest.raises(CampaignError) as info:
-        campaign_impacts(ds)
+    with pytest.raises(DropTestError) as info:
+        drop_test_impacts(ds)
     msg = str(info.value)
     assert "soil 'sand' (tests T01, T02, T03) has no Cd and Cms" in msg
     assert "add Cd and Cms to soils.csv, or run calibrate" in msg
     calibrated = {"sand": Soil(rho_kgm3=1400, E_Pa=15e6, nu=0.3, mu=0.39, Cd=1.0, Cms=20.0,
                                phi_deg=32.0)}
-    assert [i.soil.Cd for i in campaign_impacts(ds, soils=calibrated)] == [1.0] * 3
+    assert [i.soil.Cd for i in drop_test_impacts(ds, soils=calibrated)] == [1.0] * 3

@@ -12,14 +12,15 @@ import pytest
 
 import penrisk
 import penrisk.cli
-from penrisk.compare import QUANTITIES, compare_campaign, plot_compare, predict_campaign
+from penrisk.compare import QUANTITIES, compare_drop_tests, predict_drop_tests
+from penrisk.plotting.compare import plot_compare
 from penrisk.empirical.young import young_depth_m
 from penrisk.measurements import (
-    campaign_impacts,
-    read_campaign,
+    drop_test_impacts,
+    read_drop_tests,
     read_soils,
-    shipped_campaign_names,
-    write_campaign,
+    shipped_drop_test_names,
+    write_drop_tests,
 )
 from penrisk.parameters import Soil
 
@@ -47,9 +48,9 @@ def _inputs_table():
 def synthetic(tmp_path_factory):
     """A campaign whose measurements are the kernel's own predictions, written to CSV."""
     root = tmp_path_factory.mktemp("synthetic")
-    path = write_campaign(_inputs_table(), root / "camp")
+    path = write_drop_tests(_inputs_table(), root / "camp")
     # Build the impacts exactly as compare does (from the campaign as read back).
-    impacts = campaign_impacts(read_campaign(path))
+    impacts = drop_test_impacts(read_drop_tests(path))
     table = _inputs_table()
     series = {}
     for row, impact in zip(table["tests"], impacts):
@@ -62,7 +63,7 @@ def synthetic(tmp_path_factory):
             series[tid] = {"t_s": tr["time"].values, "payload_g": tr["payload_g"].values,
                            "nose_g": tr["nose_g"].values, "depth_m": tr["z_m"].values}
     table["series"] = series
-    write_campaign(table, path, overwrite=True)
+    write_drop_tests(table, path, overwrite=True)
     return path
 
 
@@ -72,7 +73,7 @@ def test_self_consistent_campaign_has_zero_error(synthetic, monkeypatch):
     run_rows = api.run_rows
     monkeypatch.setattr(api, "run_rows",
                         lambda *a, **k: calls.append(1) or run_rows(*a, **k))
-    result = compare_campaign(synthetic)
+    result = compare_drop_tests(synthetic)
     assert len(calls) == 1  # one kernel call for every test, traces included
 
     assert set(result.rmse) == set(QUANTITIES) | {"series_payload_g", "series_nose_g",
@@ -98,8 +99,8 @@ def test_self_consistent_campaign_has_zero_error(synthetic, monkeypatch):
 
 
 def test_predict_campaign_dataset(synthetic):
-    ds = read_campaign(synthetic)
-    pred = predict_campaign(ds)
+    ds = read_drop_tests(synthetic)
+    pred = predict_drop_tests(ds)
     for v in ("predicted_depth_m", "predicted_payload_peak_g", "predicted_nose_peak_g",
               "predicted_crush_mm", "bottomed", "timed_out", "diverged",
               "predicted_series_payload_g", "predicted_series_nose_g",
@@ -108,25 +109,25 @@ def test_predict_campaign_dataset(synthetic):
     assert pred["predicted_series_payload_g"].dims == ("test", "time")
     # no series measured for T01: its predicted series is all NaN
     assert np.isnan(pred["predicted_series_payload_g"].sel(test_id="T01")).all()
-    no_trace = predict_campaign(ds, trace=False)
+    no_trace = predict_drop_tests(ds, trace=False)
     np.testing.assert_array_equal(no_trace["predicted_depth_m"], pred["predicted_depth_m"])
     assert np.isnan(no_trace["predicted_series_depth_m"]).all()
 
 
 def test_wrong_cd_shows_an_error(synthetic, tmp_path):
-    ds = read_campaign(synthetic)
+    ds = read_drop_tests(synthetic)
     soils = {k: dataclasses.replace(s, Cd=1.2 * s.Cd) for k, s in read_soils(synthetic).items()}
-    changed = write_campaign(ds, tmp_path / "wrong-cd", soils=soils)
-    result = compare_campaign(changed)
+    changed = write_drop_tests(ds, tmp_path / "wrong-cd", soils=soils)
+    result = compare_drop_tests(changed)
     assert result.rmse["depth_m"] > 1e-3
     assert result.rmse["series_depth_m"] > 1e-4
     # the same through the soils argument, without writing a campaign
-    again = compare_campaign(synthetic, soils=soils)
+    again = compare_drop_tests(synthetic, soils=soils)
     assert again.rmse["depth_m"] == pytest.approx(result.rmse["depth_m"], rel=1e-12)
 
 
 def test_timed_out_prediction_is_flagged_and_left_out(synthetic):
-    result = compare_campaign(synthetic, t_max_s=0.1)  # the sand-a tests stop later
+    result = compare_drop_tests(synthetic, t_max_s=0.1)  # the sand-a tests stop later
     ds = result.dataset
     out = set(result.excluded)
     assert "T03" in out and "T04" not in out
@@ -140,7 +141,7 @@ def test_timed_out_prediction_is_flagged_and_left_out(synthetic):
 
 
 def test_young_depth_where_soil_has_an_S_number(synthetic):
-    result = compare_campaign(synthetic)
+    result = compare_drop_tests(synthetic)
     ds = result.dataset
     d = {t["test_id"]: t for t in result.to_json_dict()["tests"]}
     for tid, soil, v0, _ in TESTS:
@@ -155,9 +156,9 @@ def test_young_depth_where_soil_has_an_S_number(synthetic):
 
 
 def test_paper_table5(tmp_path, monkeypatch):
-    from penrisk.measurements import shipped_campaign_path
+    from penrisk.measurements import shipped_drop_tests_path
 
-    result = compare_campaign(shipped_campaign_path("paper-table5"))
+    result = compare_drop_tests(shipped_drop_tests_path("paper-table5"))
     d = result.to_json_dict()
     json.dumps(d, allow_nan=False)  # NaN became null
     tests = {t["test_id"]: t for t in d["tests"]}
@@ -188,7 +189,7 @@ def test_paper_table5(tmp_path, monkeypatch):
 
 
 def test_plot_with_series(synthetic, tmp_path):
-    out = plot_compare(compare_campaign(synthetic), tmp_path / "s.png")
+    out = plot_compare(compare_drop_tests(synthetic), tmp_path / "s.png")
     assert out.read_bytes()[:4] == b"\x89PNG"
     assert [p.name for p in tmp_path.iterdir()] == ["s.png"]
 
@@ -200,7 +201,7 @@ def test_cli_missing_directory(tmp_path, capsys, monkeypatch):
     assert rc == 2
     err = capsys.readouterr().err
     assert str(missing) in err
-    for name in shipped_campaign_names():
+    for name in shipped_drop_test_names():
         assert name in err
 
 

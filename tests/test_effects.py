@@ -50,7 +50,7 @@ def test_effects_compose_and_name_their_parameters():
 
 
 def test_nose_ogive_area_law_matches_the_tangent_ogive_geometry():
-    from penrisk.effects.nose_ogive import area_factor
+    from penrisk.effects.library.nose_ogive import area_factor
     row = penrisk.impact_row(IMPACT)
     assert area_factor(0.0, 1.0, row, row[:0]) == 0.0
     assert area_factor(0.28, 1.0, row, row[:0]) == pytest.approx(1.0)

@@ -161,7 +161,7 @@ class Solver:
     t_max_s : give up (flag ``timed_out``) after this long [s]
     depth_tol_m : if set, choose the step per impact instead of ``dt_s``: the largest
         ``1e-5 * 2**k`` s that is stable and keeps the depth error below this [m]
-        (:func:`penrisk.stepsize.choose_dt`)
+        (:func:`penrisk.core.stepsize.choose_dt`)
     """
 
     dt_s: float = 1e-5

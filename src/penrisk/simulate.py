@@ -77,7 +77,7 @@ def impact_row(impact: Impact, model: Model = BASELINE, theta: Sequence[float] |
                              f"parameters {model.param_names}, got {len(theta)}")
     row = np.array([values[k] for k in INPUTS] + [float(t) for t in theta], dtype=np.float64)
     if impact.solver.depth_tol_m is not None:
-        from penrisk.stepsize import choose_dt
+        from penrisk.core.stepsize import choose_dt
         row[DT] = choose_dt(row[None, :], impact.solver.depth_tol_m)[0]
     return row
 

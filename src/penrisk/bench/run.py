@@ -376,7 +376,7 @@ _START_SCRIPT = textwrap.dedent("""
         penrisk.cli.build_parser()  # imports every subcommand module, as `penrisk` does
         what = "parser"
     except Exception:  # a subcommand module is missing: import the simulate path only
-        import penrisk.cli.simulate, penrisk.config
+        import penrisk.cli.simulate, penrisk.inputs
         what = "simulate module"
     import penrisk
     penrisk.BASELINE.kernel
@@ -692,7 +692,7 @@ def _maxrss_kib():
 def _choose_dt_block(K, lab_rows, mml_rows, acc_sets, reps, threads, say):
     """Time the workloads at fixed 1e-5 s and at ``choose_dt`` (its own cost included)."""
     from penrisk.core.layout import DT, O_DEPTH, O_NSTEPS
-    from penrisk.stepsize import choose_dt
+    from penrisk.core.stepsize import choose_dt
 
     res = {"depth_tol_m": DEPTH_TOL_M, "threads": threads, "tolerances_m": list(CHOOSE_DT_TOLS)}
     for name, wrows in (("mml", mml_rows), ("lab", lab_rows)):

@@ -1,7 +1,7 @@
 """What is the model missing?  Calibrate the baseline, show where it fails, try every effect.
 
 >>> from penrisk.calibration import diagnose
->>> d = diagnose(read_campaign(path), cv="loo")
+>>> d = diagnose(read_drop_tests(path), cv="loo")
 >>> print(d.table())
 >>> d.verdict
 
@@ -72,14 +72,7 @@ _QUANTITY_WORDS = {"depth_m": "depth", "payload_peak_g": "the payload peak",
 
 def library_effects() -> list[Effect]:
     """The shipped library's effects (not user effects registered by loading a file)."""
-    import penrisk.effects.library  # noqa: F401  (registers the library)
-    out = []
-    for e in LIBRARY.values():
-        mods = [getattr(fn, "__module__", "") or "" for fn in e.hooks.values()]
-        if e.signature == "row" and e.source_file is None and \
-                all(m.startswith("penrisk.effects.") for m in mods):
-            out.append(e)
-    return sorted(out, key=lambda e: e.name)
+    return sorted(LIBRARY.values(), key=lambda e: e.name)
 
 
 @dataclass

@@ -24,8 +24,8 @@ One element per measured value, ``r = (predicted - measured) / sigma * sqrt(w)``
 
 ``score = sqrt(sum r^2 / sum w)`` is then 1.0 for a fit at the noise level.
 
-Predictions follow :func:`penrisk.compare.predict_campaign`: the same rows
-(:func:`penrisk.measurements.campaign_impacts`, :func:`penrisk.simulate.impact_row`), the
+Predictions follow :func:`penrisk.compare.predict_drop_tests`: the same rows
+(:func:`penrisk.measurements.drop_test_impacts`, :func:`penrisk.simulate.impact_row`), the
 same conventions for traces (no prediction before ``t = 0``, the last state held after the
 predicted stop).  With ``trace_average=False`` the predicted trace is linearly interpolated
 onto the measured ``series_t_s`` exactly as ``compare`` does (the tests check they agree
@@ -61,14 +61,14 @@ from collections.abc import Mapping
 import numpy as np
 import xarray as xr
 
-from penrisk.compare import _FROM_KERNEL, _TRACE_CHANNEL, QUANTITIES, SERIES_QUANTITIES
+from penrisk.compare import FROM_KERNEL, QUANTITIES, SERIES_QUANTITIES, TRACE_CHANNEL
 from penrisk.core.layout import (
     CD, CMS, DT, G0, GRAV, N_INPUTS, N_OUTPUTS, N_TRACE, O_DIVERGED, O_T_STOP, O_TIMED_OUT,
     OUTPUTS, TRACE,
 )
 from penrisk.core.stability import SAFETY, max_stable_dt
 from penrisk.errors import InputError
-from penrisk.measurements.campaign import SERIES_SIGNALS, campaign_impacts, soils_of_campaign
+from penrisk.measurements.droptests import SERIES_SIGNALS, drop_test_impacts, soils_of_drop_tests
 from penrisk.parameters import Soil, Solver
 
 DT_CAP_S = 5e-5
@@ -92,15 +92,15 @@ MAX_TRACE_POINTS = 200
 PENALTY = 30.0
 """Normalised residual given to a value the model could not predict (diverged run)."""
 
-_KERNEL_COLUMN = {q: (OUTPUTS.index(k), scale) for k, (q, scale) in _FROM_KERNEL.items()}
-_TRACE_INDEX = {s: [name for name, _, _ in TRACE].index(_TRACE_CHANNEL[s])
+_KERNEL_COLUMN = {q: (OUTPUTS.index(k), scale) for k, (q, scale) in FROM_KERNEL.items()}
+_TRACE_INDEX = {s: [name for name, _, _ in TRACE].index(TRACE_CHANNEL[s])
                 for s in SERIES_SIGNALS}
 
 
 def calibration_dt(rows: np.ndarray, dt_s: float | None = None) -> np.ndarray:
     """The step per row [s]: ``dt_s`` if given, else ``min(DT_CAP_S, SAFETY * max_stable_dt)``.
 
-    Not :func:`penrisk.stepsize.choose_dt`: that bound is for a stated depth accuracy;
+    Not :func:`penrisk.core.stepsize.choose_dt`: that bound is for a stated depth accuracy;
     a fit also needs outputs smooth in the parameters, which this fixed cap was measured
     to give on Table 5 (see ``DT_CAP_S``)."""
     if dt_s is not None:
@@ -228,7 +228,7 @@ class CampaignEvaluator:
 
     Parameters
     ----------
-    ds : a campaign (:func:`penrisk.measurements.read_campaign`)
+    ds : a campaign (:func:`penrisk.measurements.read_drop_tests`)
     model : the model variant (effects switched on)
     soils : the soils to build the rows from, by name (their Cd and Cms are overwritten
         by every trial; they must be finite only so that the rows validate)
@@ -248,7 +248,7 @@ class CampaignEvaluator:
         self.n_tests = len(self.test_ids)
         self.soil_names = list(dict.fromkeys(str(s) for s in ds["soil"].values))
         self.soil_of_test = np.array([self.soil_names.index(str(s)) for s in ds["soil"].values])
-        impacts = campaign_impacts(ds, soils, Solver(dt_s=1e-5, t_max_s=self.t_max_s))
+        impacts = drop_test_impacts(ds, soils, Solver(dt_s=1e-5, t_max_s=self.t_max_s))
         from penrisk.simulate import impact_row
         self.base_rows = np.stack([impact_row(i, model) for i in impacts])
         self.base_rows[:, DT] = calibration_dt(self.base_rows, dt_s)
@@ -552,4 +552,4 @@ def check_measured(ds: xr.Dataset) -> None:
 
 __all__ = ["CampaignEvaluator", "DEFAULT_SIGMA", "DT_CAP_S", "MAX_TRACE_POINTS", "PENALTY",
            "TRACE_WEIGHT", "check_measured", "calibration_dt", "flags", "interval_average",
-           "soils_of_campaign", "trace_noise"]
+           "soils_of_drop_tests", "trace_noise"]

@@ -2,8 +2,8 @@
 parameters of every effect switched on, by weighted least squares.
 
 >>> from penrisk.calibration import calibrate
->>> from penrisk.measurements import read_campaign, shipped_campaign_path
->>> result = calibrate(read_campaign(shipped_campaign_path("paper-table5")), cv=3)
+>>> from penrisk.measurements import read_drop_tests, shipped_drop_tests_path
+>>> result = calibrate(read_drop_tests(shipped_drop_tests_path("paper-table5")), cv=3)
 >>> print(result.table())
 >>> result.params["wf34.Cms"]          # {"value": ..., "stderr": ...}
 >>> result.export_soils_csv("soils.csv")
@@ -76,9 +76,9 @@ from scipy.optimize import least_squares
 
 from penrisk.calibration.evaluate import (
     MAX_TRACE_POINTS, TRACE_WEIGHT, CampaignEvaluator, check_measured, flags,
-    soils_of_campaign,
+    soils_of_drop_tests,
 )
-from penrisk.compare import QUANTITIES, _UNITS
+from penrisk.compare import QUANTITIES, UNITS as _UNITS
 from penrisk.core.layout import DT
 from penrisk.effects.registry import BASELINE, Effect, EffectError, Model
 from penrisk.errors import InputError
@@ -651,8 +651,8 @@ def _g(x, signed=False) -> str:
 def _as_dataset(ds_or_path) -> xr.Dataset:
     if isinstance(ds_or_path, xr.Dataset):
         return ds_or_path
-    from penrisk.measurements import read_campaign
-    return read_campaign(ds_or_path)
+    from penrisk.measurements import read_drop_tests
+    return read_drop_tests(ds_or_path)
 
 
 def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="loo",
@@ -664,7 +664,7 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
 
     Parameters
     ----------
-    ds : a campaign dataset (:func:`penrisk.measurements.read_campaign`) or its directory
+    ds : a campaign dataset (:func:`penrisk.measurements.read_drop_tests`) or its directory
     model : the model: a :class:`~penrisk.Model`, or effect names / :class:`Effect` objects
     soils : soils by name replacing the campaign's own (their Cd, Cms are the start values
         and the priors' centres)
@@ -686,7 +686,7 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
     ds = _as_dataset(ds)
     model = as_model(model)
     check_measured(ds)
-    campaign = soils_of_campaign(ds)
+    campaign = soils_of_drop_tests(ds)
     if soils:
         for k, v in soils.items():
             if k in campaign:

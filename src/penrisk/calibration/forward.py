@@ -2,7 +2,7 @@
 more is significant.
 
 >>> from penrisk.calibration.forward import forward_selection
->>> f = forward_selection(read_campaign(path), cv=3)
+>>> f = forward_selection(read_drop_tests(path), cv=3)
 >>> [p["added"] for p in f.path]          # [None, "nose_ogive", "depth_hardening"]
 >>> print(f.verdict)
 >>> f.model                                # the selected model, with its fitted values
@@ -148,9 +148,9 @@ def forward_selection(ds, extra_effects: Sequence = (), cv="loo", dt_s: float | 
     """
     import xarray as xr
 
-    from penrisk.measurements import read_campaign
+    from penrisk.measurements import read_drop_tests
     t0 = time.perf_counter()
-    ds = ds if isinstance(ds, xr.Dataset) else read_campaign(ds)
+    ds = ds if isinstance(ds, xr.Dataset) else read_drop_tests(ds)
     say = progress or (lambda s: None)
     step = diagnose(ds, extra_effects, cv=cv, dt_s=dt_s, base=base, library=library,
                     start=start, progress=progress, **diagnose_kw)

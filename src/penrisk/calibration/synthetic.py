@@ -5,7 +5,7 @@
 >>> camp.path, camp.truth["wf34.Cms"]
 
 The campaign is a plain campaign directory (``tests.csv``, ``soils.csv``, ``series/``)
-written by :func:`penrisk.measurements.write_campaign`, plus ``truth.json`` (the values
+written by :func:`penrisk.measurements.write_drop_tests`, plus ``truth.json`` (the values
 used, which no penrisk reader looks at).  Its ``soils.csv`` holds the *first guesses*
 (the penrisk presets' ``Cd`` and ``Cms``), not the truth, so that ``compare`` shows an
 error before calibration; pass ``write_truth=True`` to write the true values instead.
@@ -105,7 +105,7 @@ def synthetic_campaign(path, effect=None, theta: Sequence[float] | None = None, 
     write_truth : write the true Cd, Cms into ``soils.csv`` (default: the presets')
     seed : the random seed of the velocities' jitter, the probe variations and the noise
     """
-    from penrisk.measurements import campaign_impacts, read_campaign, write_campaign
+    from penrisk.measurements import drop_test_impacts, read_drop_tests, write_drop_tests
     from penrisk.presets import LAB, SOILS
     from penrisk.simulate import impact_row, run_rows
 
@@ -161,11 +161,11 @@ def synthetic_campaign(path, effect=None, theta: Sequence[float] | None = None, 
             row["f_lim_N"] = float(rng.choice([6240.0, 3310.0]))
         tests.append(row)
     path = pathlib.Path(path)
-    write_campaign({"tests": tests, "soils": true_soils}, path, overwrite=overwrite)
-    ds = read_campaign(path)
+    write_drop_tests({"tests": tests, "soils": true_soils}, path, overwrite=overwrite)
+    ds = read_drop_tests(path)
 
     # ---- the kernel's predictions with the hidden effect (dt = 1e-5 s, every step traced)
-    impacts = campaign_impacts(ds)
+    impacts = drop_test_impacts(ds)
     rows = np.stack([impact_row(imp, model, theta) for imp in impacts])
     rows[:, DT] = 1e-5
     n_series = n_tests if series is True else (0 if series is False else int(series))
@@ -217,7 +217,7 @@ def synthetic_campaign(path, effect=None, theta: Sequence[float] | None = None, 
             cols[s] = y + nz["trace_rel"] * scale * rng.standard_normal(len(y))
         series_tables[tests[i]["test_id"]] = cols
     guesses = true_soils if write_truth else {s: SOILS[s] for s in soils}
-    write_campaign({"tests": tests, "soils": guesses, "series": series_tables}, path,
+    write_drop_tests({"tests": tests, "soils": guesses, "series": series_tables}, path,
                    overwrite=True)
     camp = SyntheticCampaign(path=path, model=model, theta=theta, true_soils=true_soils,
                              noise=nz, seed=seed)

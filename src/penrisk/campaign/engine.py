@@ -20,7 +20,7 @@ from penrisk.core.layout import DT, INPUTS
 from penrisk.core.stability import SAFETY, max_stable_dt
 from penrisk.parameters import Impact
 from penrisk.simulate import rows_from_table, run_rows
-from penrisk.stepsize import choose_dt
+from penrisk.core.stepsize import choose_dt
 from penrisk.terrain.rocks import RockField
 
 FAILURE_MODES = ("none", "too_shallow", "too_deep", "over_g", "bottomed", "rock_hit", "numerical")

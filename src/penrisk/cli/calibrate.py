@@ -95,7 +95,7 @@ def run(args) -> int:
     from penrisk.cli import check_outputs
     from penrisk.cli.model_options import model_from_args
     from penrisk.io.files import write_json
-    from penrisk.measurements import read_campaign
+    from penrisk.measurements import read_drop_tests
 
     if args.dt is not None and not args.dt > 0:
         raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
@@ -110,7 +110,7 @@ def run(args) -> int:
     if model_file is not None:
         for soil, coeffs in model_file.soils.items():
             start.update({f"{soil}.Cd": coeffs["Cd"], f"{soil}.Cms": coeffs["Cms"]})
-    ds = read_campaign(path)
+    ds = read_drop_tests(path)
     if args.export_prior:
         soils = list(dict.fromkeys(str(s) for s in ds["soil"].values))
         if args.prior_soil is None and len(soils) > 1:

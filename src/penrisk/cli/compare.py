@@ -12,7 +12,7 @@ shown beside the model as an independent cross-check.  A test whose prediction d
 timed out is flagged and left out of the RMSE.
 
 CAMPAIGN_DIR is a campaign directory (tests.csv, soils.csv, optional series/; see
-penrisk.measurements.campaign), or the name of a campaign shipped with penrisk.
+penrisk.measurements.droptests), or the name of a campaign shipped with penrisk.
 
 examples:
   penrisk compare paper-table5
@@ -40,14 +40,14 @@ def resolve_campaign(text: str):
     from pathlib import Path
 
     from penrisk.cli import CLIError
-    from penrisk.measurements.campaign import shipped_campaign_names, shipped_campaign_path
+    from penrisk.measurements.droptests import shipped_drop_test_names, shipped_drop_tests_path
 
     path = Path(text)
     if path.is_dir():
         return path
-    names = shipped_campaign_names()
+    names = shipped_drop_test_names()
     if text in names:
-        return shipped_campaign_path(text)
+        return shipped_drop_tests_path(text)
     from penrisk._util import did_you_mean
     what = "is not a directory" if path.exists() else "does not exist"
     raise CLIError(f"campaign directory {text} ({path.resolve()}) {what}, and {text!r} is "
@@ -58,23 +58,24 @@ def resolve_campaign(text: str):
 def run(args) -> int:
     from penrisk.cli import CLIError, check_outputs
     from penrisk.cli.model_options import model_from_args
-    from penrisk.compare import compare_campaign, plot_compare, write_json
-    from penrisk.measurements import read_campaign, soils_of_campaign
+    from penrisk.compare import compare_drop_tests, write_json
+    from penrisk.plotting.compare import plot_compare
+    from penrisk.measurements import read_drop_tests, soils_of_drop_tests
 
     if not args.dt > 0:
         raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
     path = resolve_campaign(args.campaign)
     check_outputs(args.json, plot=args.plot)
     model, model_file = model_from_args(args)
-    ds = read_campaign(path)
+    ds = read_drop_tests(path)
     soils = None
     if model_file is not None:
-        own = soils_of_campaign(ds)
+        own = soils_of_drop_tests(ds)
         soils = model_file.apply_soils(own)
         fitted = [n for n in own if n in model_file.soils]
         print(f"soils with Cd, Cms from {model_file.path}: {', '.join(fitted) or '(none)'}; "
               f"from the campaign: {', '.join(n for n in own if n not in fitted) or '(none)'}")
-    result = compare_campaign(ds, soils=soils, model=model, dt_s=args.dt)
+    result = compare_drop_tests(ds, soils=soils, model=model, dt_s=args.dt)
     print(result.table())
     if args.json:
         write_json(result, args.json)

@@ -58,7 +58,7 @@ def run(args) -> int:
     from penrisk.effects.user import load_effects_file
     from penrisk.cli.compare import resolve_campaign
     from penrisk.io.files import write_json
-    from penrisk.measurements import read_campaign
+    from penrisk.measurements import read_drop_tests
 
     if args.dt is not None and not args.dt > 0:
         raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
@@ -82,7 +82,7 @@ def run(args) -> int:
             get_effect(n)  # an unknown name: EffectError with did-you-mean
     if library is False and not extra:
         raise CLIError("--library none and no --candidate-file: there is no candidate to try")
-    ds = read_campaign(path)
+    ds = read_drop_tests(path)
     progress = None if args.quiet else (lambda s: print(f"  {s}", file=sys.stderr, flush=True))
     start = {}
     if base_file is not None:

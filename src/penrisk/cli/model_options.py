@@ -25,7 +25,7 @@ def model_from_args(args, effect_values: dict | None = None):
     ``effect_values``: the ``--set`` values already split off (simulate); else every
     ``--set`` item must name an effect parameter.
     """
-    from penrisk.config import parse_set
+    from penrisk.inputs import parse_set
     from penrisk.model import resolve_model, split_effect_values
 
     if effect_values is None:

@@ -56,7 +56,7 @@ def run(args) -> int:
     from penrisk.campaign import load_campaign, run_campaign
     from penrisk.cli import CLIError
 
-    from penrisk.config import parse_set
+    from penrisk.inputs import parse_set
     from penrisk.model import split_effect_values
     impact_sets, values = split_effect_values(parse_set(args.sets))
     if impact_sets:

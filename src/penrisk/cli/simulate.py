@@ -43,7 +43,7 @@ def run(args) -> int:
 
     from penrisk.cli import check_outputs
     from penrisk.cli.model_options import describe_values, model_from_args
-    from penrisk.config import build_impact, parse_set
+    from penrisk.inputs import build_impact, parse_set
     from penrisk.model import split_effect_values
     from penrisk.io.files import write_json, write_netcdf
     from penrisk.simulate import simulate

@@ -47,7 +47,7 @@ from penrisk.core.layout import (
 )
 
 # >>> effect hooks
-from penrisk.effects.neglect import (
+from penrisk.core.hooks import (
     BEARING_VARIES,
     DRAG_VARIES,
     HAS_ADDED_MASS,

@@ -1,7 +1,7 @@
 """Physical effects as named, switchable model terms, and the model variants they compile to.
 
 An :class:`Effect` is one documented term (PySDM style: a named option with its paper),
-plugged into one hook of the kernel (see :mod:`penrisk.effects.neglect` for the hooks and
+plugged into one hook of the kernel (see :mod:`penrisk.core.hooks` for the hooks and
 their signatures).  A :class:`Model` is a choice of effects; ``Model()`` is the baseline of
 MODEL.md with every effect neglected.  Each distinct choice is compiled once: the kernel
 source is copied into a generated module whose hook block composes the chosen effects, and
@@ -11,115 +11,60 @@ it depends on, so a second start loads machine code instead of compiling.
 
 from __future__ import annotations
 
-from penrisk.errors import InputError
 import hashlib
 import importlib.util
-import inspect
+import math
 import os
 import sys
-import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from penrisk._util import did_you_mean
+from penrisk.effects.effect import HOOKS, Effect, EffectError
+from penrisk.effects.library import LIBRARY
 
-HOOKS = ("extra_force", "bearing_factor", "drag_factor", "added_mass")
+__all__ = ["Effect", "EffectError", "HOOKS", "LIBRARY", "Model", "BASELINE", "get_effect",
+           "known_effects", "register", "cache_dir"]
+
 _BLOCK_START = "# >>> effect hooks"
 _BLOCK_END = "# <<< effect hooks"
 
-
-class EffectError(InputError):
-    """An effect is unknown, badly declared, or does not compile."""
-
-
-@dataclass(frozen=True)
-class Effect:
-    """A named physical effect: functions plugged into kernel hooks, with its parameters.
-
-    Parameters
-    ----------
-    name : the effect's name, as a user switches it on (``--effect NAME``)
-    hooks : ``{hook: function}``, the kernel hooks it plugs into: ``"extra_force"`` (a
-        force added to the soil force [N]), ``"bearing_factor"`` or ``"drag_factor"`` (a
-        factor [-] on the bearing stiffness or the drag).  Each function is
-        numba-compilable, its signature follows the hook, and the effect's own parameters
-        arrive as the tuple of floats ``theta``
-    params : ``{name: (initial, lower, upper)}``, in the order ``theta`` holds them
-    source_file : a user file the effect was loaded from, if any
-    reference : the literature the effect comes from
-    signature : ``"row"`` for library effects that read the impact row (geometry), or
-        ``"zvt"`` for user effects ``f(z, v, theta)``
-    """
-
-    name: str
-    hooks: dict
-    params: dict = field(default_factory=dict)
-    reference: str = ""
-    signature: str = "row"
-    source_file: str | None = None
-
-    @property
-    def param_names(self) -> list[str]:
-        return [f"{self.name}.{p}" for p in self.params]
-
-    def fingerprint(self) -> str:
-        src = f"{self.name}|{self.signature}|{sorted(self.hooks)}|{self.params}"
-        for fn in self.hooks.values():
-            try:
-                src += inspect.getsource(fn)
-            except (OSError, TypeError):
-                src += repr(fn)
-        if self.source_file:
-            src += Path(self.source_file).read_text()
-        return hashlib.sha256(src.encode()).hexdigest()
-
-
-# name -> Effect; the library registers into it on import (penrisk.effects.library).
-LIBRARY: dict[str, Effect] = {}
+# User effects, by name, as files declare them (penrisk.effects.user); the shipped
+# library is penrisk.effects.library.LIBRARY, complete at import.
+USER_EFFECTS: dict[str, Effect] = {}
 
 
 def register(effect: Effect) -> Effect:
-    for hook in effect.hooks:
-        if hook not in HOOKS:
-            raise EffectError(f"effect {effect.name!r}: hook {hook!r} is not one of {HOOKS}")
-    for p, bounds in effect.params.items():
-        if not (isinstance(bounds, tuple) and len(bounds) == 3):
-            raise EffectError(f"effect {effect.name!r}, parameter {p!r}: give (initial, lower, "
-                              f"upper), got {bounds!r}")
-        init, lo, hi = (float(b) for b in bounds)
-        if not lo <= init <= hi:
-            raise EffectError(f"effect {effect.name!r}, parameter {p!r}: initial {init} is not "
-                              f"within its bounds [{lo}, {hi}]")
-    taken = LIBRARY.get(effect.name)
+    """Register a user effect under its name; a shipped effect's name is refused."""
     # A user effect may not shadow a shipped one; a user file loaded again (or another
     # file declaring the same name) replaces the earlier user effect.
-    if taken is not None and taken.source_file is None and effect.source_file is not None:
+    if effect.name in LIBRARY:
         raise EffectError(f"effect name {effect.name!r} is already taken by penrisk's effect "
                           "library; give your effect another name")
-    LIBRARY[effect.name] = effect
+    USER_EFFECTS[effect.name] = effect
     return effect
 
 
+def known_effects() -> dict[str, Effect]:
+    """Every effect that can be switched on by name: the library's, then the user's."""
+    return {**LIBRARY, **USER_EFFECTS}
+
+
 def get_effect(name: str) -> Effect:
-    _load_library()
+    known = known_effects()
     try:
-        return LIBRARY[name]
+        return known[name]
     except KeyError:
-        raise EffectError(f"unknown effect {name!r}{did_you_mean(name, LIBRARY)}; "
-                          f"known effects: {', '.join(sorted(LIBRARY)) or '(none)'}") from None
-
-
-def _load_library():
-    import penrisk.effects.library  # noqa: F401  (registers the shipped effects)
+        raise EffectError(f"unknown effect {name!r}{did_you_mean(name, known)}; "
+                          f"known effects: {', '.join(sorted(known)) or '(none)'}") from None
 
 
 def _core_sources() -> list[Path]:
     import penrisk.core
-    import penrisk.effects.neglect
 
+    # The kernel template and everything it imports (forces, layout, hooks, jit).
     core = Path(penrisk.core.__file__).parent
-    return sorted(core.glob("*.py")) + [Path(penrisk.effects.neglect.__file__)]
+    return sorted(core.glob("*.py"))
 
 
 def cache_dir() -> Path:
@@ -173,12 +118,11 @@ class Model:
         effect = key.split(".", 1)[0]
         on = [e.name for e in self.effects]
         if effect not in on:
-            _load_library()
-            if effect in LIBRARY:
+            if effect in known_effects():
                 return (f"{key} is a parameter of effect {effect}, which is not switched on: "
                         f"switch it on first (--effect {effect}, or effects = [\"{effect}\"] "
                         f"in a [model] table)")
-            known = on + sorted(LIBRARY)
+            known = on + sorted(known_effects())
             return (f"{key}: {effect!r} is not an effect{did_you_mean(effect, known)}; "
                     f"switched on: {', '.join(on) or '(none)'}")
         return (f"unknown effect parameter {key!r}{did_you_mean(key, self.param_names)}; "

@@ -20,7 +20,8 @@ from pathlib import Path
 
 from penrisk.core.jit import jit, lane_inline
 
-from penrisk.effects.registry import Effect, EffectError, register
+from penrisk.effects.effect import Effect, EffectError
+from penrisk.effects.registry import register
 
 
 def effect(name: str, params: dict | None = None, reference: str = ""):
@@ -37,17 +38,29 @@ def effect(name: str, params: dict | None = None, reference: str = ""):
     params = dict(params or {})
 
     def decorate(function):
-        source = getattr(function, "__code__", None)
-        source_file = source.co_filename if source is not None else None
+        code = getattr(function, "__code__", None)
+        source_file = code.co_filename if code is not None else None
+        if not _is_user_file(source_file):
+            # The generated kernel imports a user effect from its file's text; a function
+            # typed into a REPL or a notebook cell has no file to import it from.
+            raise EffectError(f"effect {name!r}: a user effect must be defined in a .py file of "
+                              f"its own (here: {source_file or 'no file'}); write it to a file "
+                              "and load that with --effect-file FILE or "
+                              "penrisk.effects.user.load_effects_file(FILE)")
         return register(Effect(name=name, hooks={"extra_force": function},
                                params=params, reference=reference, signature="zvt",
-                               source_file=source_file if _is_user_file(source_file) else None))
+                               source_file=source_file))
 
     return decorate
 
 
-def _is_user_file(path):
-    return path is not None and Path(path).is_file() and "penrisk" not in Path(path).parts
+def _is_user_file(path) -> bool:
+    """A real file outside penrisk's own package (a user may keep files under any
+    directory, one named ``penrisk`` included)."""
+    if path is None or not Path(path).is_file():
+        return False
+    package = Path(__file__).resolve().parents[1]
+    return not Path(path).resolve().is_relative_to(package)
 
 
 def load_effects_file(path: str | Path) -> list[Effect]:

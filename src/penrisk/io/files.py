@@ -39,6 +39,13 @@ def json_safe(obj):
     return obj
 
 
+def write_text_atomic(text: str, path: str | Path) -> Path:
+    """Write ``text`` to ``path`` through a temporary file in the same directory."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
+
+
 def write_json(obj, path: str | Path) -> None:
     """JSON with NaN/inf written as null (valid JSON), atomically."""
     with atomic_path(path) as tmp:

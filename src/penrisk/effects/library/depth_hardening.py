@@ -13,9 +13,14 @@ h : hardening depth [m], the depth over which Cms doubles; bounds [0.02, 50].
 """
 
 from penrisk.core.jit import jit, lane_inline
+from penrisk.effects.effect import Effect
 
 
 @jit(inline=lane_inline)
 def cms_factor(z, v, row, theta):
     """``Cms(z) / Cms`` [-]."""
     return 1.0 + (z if z > 0.0 else 0.0) / theta[0]
+
+
+EFFECT = Effect(name="depth_hardening", hooks={"bearing_factor": cms_factor}, params={"h": (1.0, 0.02, 50.0)},
+                reference=__doc__.strip().splitlines()[0])

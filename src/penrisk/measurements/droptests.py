@@ -19,13 +19,13 @@ A campaign directory holds
     ``phi_deg`` (gives ``K0 = 1 - sin(phi)``) or ``K0`` (one of the two is needed; ``K0``
     wins when both are given), ``S_number`` (Young's penetrability number),
     ``cohesion_Pa`` (default 0), ``Cd``, ``Cms``, ``notes``. A soil without ``Cd``/``Cms``
-    can be read (they become NaN) but :func:`campaign_impacts` refuses to simulate it.
+    can be read (they become NaN) but :func:`drop_test_impacts` refuses to simulate it.
 ``series/<test_id>.csv`` (optional)
     A time series: ``t_s`` (required, strictly increasing, 0 at impact) and any of
     ``payload_g``, ``nose_g`` (positive for deceleration), ``depth_m``.
 
-:func:`read_campaign` validates everything (columns, values, cross references) before it
-returns; every problem found is reported at once in one :class:`CampaignError`, each
+:func:`read_drop_tests` validates everything (columns, values, cross references) before it
+returns; every problem found is reported at once in one :class:`DropTestError`, each
 naming the file, the 1-based data row (blank lines are skipped and not counted) with its
 test id or soil name, the column, the offending value and what would be valid.
 """
@@ -62,7 +62,7 @@ SERIES_SIGNALS = ("payload_g", "nose_g", "depth_m")
 """The signal columns a ``series/<test_id>.csv`` may hold besides ``t_s``."""
 
 
-class CampaignError(InputError):
+class DropTestError(InputError):
     """A campaign directory is missing, malformed or physically impossible.
 
     ``problems`` lists every problem found; the message is the one problem, or all of them.
@@ -447,7 +447,7 @@ def read_soils(path) -> dict[str, Soil]:
 
     Raises
     ------
-    CampaignError
+    DropTestError
         For every problem in the file, all at once.
     """
     path = pathlib.Path(path)
@@ -455,7 +455,7 @@ def read_soils(path) -> dict[str, Soil]:
     problems: list[str] = []
     rows = _parse_soils(soils_path, problems)
     if problems:
-        raise CampaignError(problems)
+        raise DropTestError(problems)
     return {name: _soil_from_row(name, row, soils_path) for name, row in rows.items()}
 
 
@@ -515,7 +515,7 @@ def _attrs(col: _Column) -> dict[str, str]:
     return {"units": col.units, "long_name": col.long_name}
 
 
-def read_campaign(path) -> xr.Dataset:
+def read_drop_tests(path) -> xr.Dataset:
     """Read a drop-test campaign directory into one :class:`xarray.Dataset`.
 
     Parameters
@@ -541,13 +541,13 @@ def read_campaign(path) -> xr.Dataset:
 
     Raises
     ------
-    CampaignError
+    DropTestError
         Listing every problem found (missing file or column, unknown column, bad or
         impossible value, duplicate test id, unknown soil, bad series file).
     """
     path = pathlib.Path(path)
     if not path.is_dir():
-        raise CampaignError(f"{path}: campaign directory does not exist (it should hold "
+        raise DropTestError(f"{path}: campaign directory does not exist (it should hold "
                             f"{TESTS_CSV}, {SOILS_CSV} and optionally {SERIES_DIR}/)")
     problems: list[str] = []
     tests = _parse_tests(path / TESTS_CSV, problems)
@@ -565,7 +565,7 @@ def read_campaign(path) -> xr.Dataset:
                                     f"{SOILS_CSV} has: {', '.join(names)}")
         series = _parse_series(path / SERIES_DIR, [k for k in keys if k], problems)
     if problems:
-        raise CampaignError(problems)
+        raise DropTestError(problems)
     return _build_dataset(path, keys, values, soils, series)
 
 
@@ -631,7 +631,7 @@ def _soil_from_dataset(ds: xr.Dataset, i: int, name: str) -> Soil:
     )
 
 
-def soils_of_campaign(ds: xr.Dataset) -> dict[str, Soil]:
+def soils_of_drop_tests(ds: xr.Dataset) -> dict[str, Soil]:
     """The campaign's own soils by name, in order of first use (Cd/Cms NaN where absent)."""
     out: dict[str, Soil] = {}
     for i, name in enumerate(str(s) for s in ds["soil"].values):
@@ -653,14 +653,14 @@ def tangent_ogive_radius_m(diameter_m: float, nose_length_m: float) -> float:
     return (r * r + nose_length_m * nose_length_m) / (2.0 * r)
 
 
-def campaign_impacts(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None,
+def drop_test_impacts(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None,
                      solver: Solver | None = None) -> list[Impact]:
     """One :class:`~penrisk.parameters.Impact` per test of a campaign, in test order.
 
     Parameters
     ----------
     ds : xarray.Dataset
-        A campaign, as :func:`read_campaign` returns it.
+        A campaign, as :func:`read_drop_tests` returns it.
     soils : mapping of str to Soil, optional
         Soils that replace the campaign's own (e.g. calibrated ones), by soil name; a soil
         not in it is built from the dataset's ``soil_*`` variables.
@@ -677,7 +677,7 @@ def campaign_impacts(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None,
 
     Raises
     ------
-    CampaignError
+    DropTestError
         If a test's soil has no ``Cd`` or ``Cms`` (naming the soil and its tests), or an
         impact is physically impossible.
     """
@@ -729,7 +729,7 @@ def campaign_impacts(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None,
             f"add Cd and Cms to {SOILS_CSV}, or run calibrate (penrisk calibrate) to fit "
             f"them to the measurements")
     if problems:
-        raise CampaignError(problems)
+        raise DropTestError(problems)
     return impacts
 
 
@@ -811,14 +811,14 @@ def _rows_from_dataset(ds: xr.Dataset):
     return tests, list(soils.values()), series
 
 
-def write_campaign(ds_or_table, path, *, soils: Mapping[str, Soil] | None = None,
+def write_drop_tests(ds_or_table, path, *, soils: Mapping[str, Soil] | None = None,
                    overwrite: bool = False) -> pathlib.Path:
     """Write a campaign directory (``tests.csv``, ``soils.csv``, ``series/``).
 
     Parameters
     ----------
     ds_or_table : xarray.Dataset or mapping
-        A dataset as :func:`read_campaign` returns it (``read -> write -> read`` gives an
+        A dataset as :func:`read_drop_tests` returns it (``read -> write -> read`` gives an
         equal dataset), or a table: a mapping with ``"tests"`` (a list of row dicts, column
         name -> value; ``None``/NaN for an empty cell, ``"none"`` for no limiter),
         ``"soils"`` (a list of row dicts with a ``"soil"`` key, or a mapping of soil name to
@@ -834,8 +834,8 @@ def write_campaign(ds_or_table, path, *, soils: Mapping[str, Soil] | None = None
     Returns
     -------
     pathlib.Path
-        ``path``. What was written is read back with :func:`read_campaign`, so a table
-        that makes an invalid campaign raises :class:`CampaignError`.
+        ``path``. What was written is read back with :func:`read_drop_tests`, so a table
+        that makes an invalid campaign raises :class:`DropTestError`.
     """
     path = pathlib.Path(path)
     if isinstance(ds_or_table, xr.Dataset):
@@ -843,7 +843,7 @@ def write_campaign(ds_or_table, path, *, soils: Mapping[str, Soil] | None = None
     elif isinstance(ds_or_table, Mapping):
         unknown = set(ds_or_table) - {"tests", "soils", "series"}
         if unknown or "tests" not in ds_or_table or ("soils" not in ds_or_table and soils is None):
-            raise CampaignError(f"write_campaign: a table is a mapping with keys 'tests', "
+            raise DropTestError(f"write_drop_tests: a table is a mapping with keys 'tests', "
                                 f"'soils' and optionally 'series'; got {sorted(ds_or_table)}")
         tests = [dict(r) for r in ds_or_table["tests"]]
         given = ds_or_table.get("soils", {})
@@ -851,13 +851,13 @@ def write_campaign(ds_or_table, path, *, soils: Mapping[str, Soil] | None = None
                      else [dict(r) for r in given])
         series = {str(k): dict(v) for k, v in ds_or_table.get("series", {}).items()}
     else:
-        raise CampaignError(f"write_campaign: expected an xarray.Dataset or a table mapping, "
+        raise DropTestError(f"write_drop_tests: expected an xarray.Dataset or a table mapping, "
                             f"got {type(ds_or_table).__name__}")
     if soils is not None:
         soil_rows = [_soil_row(k, v) for k, v in soils.items()]
     for tid in series:
         if tid in ("", ".", "..") or "/" in tid or "\\" in tid:
-            raise CampaignError(f"write_campaign: test_id {tid!r} cannot name a series file "
+            raise DropTestError(f"write_drop_tests: test_id {tid!r} cannot name a series file "
                                 f"{SERIES_DIR}/<test_id>.csv")
 
     series_dir = path / SERIES_DIR
@@ -865,7 +865,7 @@ def write_campaign(ds_or_table, path, *, soils: Mapping[str, Soil] | None = None
     old_series = sorted(series_dir.glob("*.csv")) if series_dir.is_dir() else []
     if (existing or old_series) and not overwrite:
         found = ", ".join(p.name for p in existing + old_series)
-        raise CampaignError(f"{path}: already holds a campaign ({found}); pass "
+        raise DropTestError(f"{path}: already holds a campaign ({found}); pass "
                             f"overwrite=True to replace it")
     path.mkdir(parents=True, exist_ok=True)
     for p in old_series:
@@ -880,20 +880,20 @@ def write_campaign(ds_or_table, path, *, soils: Mapping[str, Soil] | None = None
             rows = [{k: (float(a[j]) if j < len(a) else None) for k, a in arrays.items()}
                     for j in range(n)]
             _write_rows(series_dir / f"{tid}.csv", rows)
-    read_campaign(path)
+    read_drop_tests(path)
     return path
 
 
 # --------------------------------------------------------------------------- shipped data
 
-def shipped_campaign_names() -> list[str]:
-    """Names of the campaigns shipped in ``penrisk/data/campaigns/``."""
-    root = importlib.resources.files("penrisk") / "data" / "campaigns"
+def shipped_drop_test_names() -> list[str]:
+    """Names of the campaigns shipped in ``penrisk/data/drop_tests/``."""
+    root = importlib.resources.files("penrisk") / "data" / "drop_tests"
     return sorted(p.name for p in root.iterdir()
                   if p.is_dir() and not p.name.startswith(("_", ".")))
 
 
-def shipped_campaign_path(name: str = "paper-table5") -> pathlib.Path:
+def shipped_drop_tests_path(name: str = "paper-table5") -> pathlib.Path:
     """The directory of a campaign shipped with penrisk (package data).
 
     Parameters
@@ -904,15 +904,15 @@ def shipped_campaign_path(name: str = "paper-table5") -> pathlib.Path:
     Returns
     -------
     pathlib.Path
-        Its directory, ready for :func:`read_campaign`.
+        Its directory, ready for :func:`read_drop_tests`.
     """
-    root = importlib.resources.files("penrisk") / "data" / "campaigns"
+    root = importlib.resources.files("penrisk") / "data" / "drop_tests"
     candidate = root / name
     if not candidate.is_dir():
-        names = shipped_campaign_names()
-        raise CampaignError(f"no shipped campaign {name!r}{did_you_mean(name, names)}; "
+        names = shipped_drop_test_names()
+        raise DropTestError(f"no shipped campaign {name!r}{did_you_mean(name, names)}; "
                             f"shipped campaigns: {', '.join(names)}")
     if not isinstance(candidate, pathlib.Path):
-        raise CampaignError(f"shipped campaign {name!r} is inside an archive ({candidate}); "
+        raise DropTestError(f"shipped campaign {name!r} is inside an archive ({candidate}); "
                             f"install penrisk unzipped to read it")
     return candidate

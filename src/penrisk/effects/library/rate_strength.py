@@ -16,9 +16,14 @@ v_ref : reference speed [m/s] at which the strength doubles; bounds [0.1, 1000].
 """
 
 from penrisk.core.jit import jit, lane_inline
+from penrisk.effects.effect import Effect
 
 
 @jit(inline=lane_inline)
 def cms_factor(z, v, row, theta):
     """``Cms(v) / Cms`` [-]."""
     return 1.0 + (v if v > 0.0 else 0.0) / theta[0]
+
+
+EFFECT = Effect(name="rate_strength", hooks={"bearing_factor": cms_factor}, params={"v_ref": (10.0, 0.1, 1000.0)},
+                reference=__doc__.strip().splitlines()[0])

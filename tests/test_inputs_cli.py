@@ -7,7 +7,7 @@ import xarray as xr
 
 import penrisk
 from penrisk.cli import main
-from penrisk.config import build_impact, parse_set
+from penrisk.inputs import build_impact, parse_set
 from penrisk.parameters import ParameterError
 
 

@@ -18,6 +18,7 @@ C_a : added-mass coefficient [-]; bounds [0, 20].
 import math
 
 from penrisk.core.jit import jit, lane_inline
+from penrisk.effects.effect import Effect
 
 from penrisk.core.layout import DIAM, RHO
 
@@ -27,3 +28,7 @@ def mass(row, theta):
     """``m_a`` [kg]."""
     r = 0.5 * row[DIAM]
     return theta[0] * row[RHO] * 2.0 / 3.0 * math.pi * r * r * r
+
+
+EFFECT = Effect(name="added_mass", hooks={"added_mass": mass}, params={"C_a": (1.0, 0.0, 20.0)},
+                reference=__doc__.strip().splitlines()[0])

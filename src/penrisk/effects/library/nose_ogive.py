@@ -15,6 +15,7 @@ Reference: tangent-ogive geometry, e.g. Crowell, "The descriptive geometry of no
 import math
 
 from penrisk.core.jit import jit, lane_inline
+from penrisk.effects.effect import Effect
 
 from penrisk.core.layout import DIAM, L_NOSE, R_OGIVE
 
@@ -35,3 +36,7 @@ def area_factor(z, v, row, theta):
         rho = 0.0
     q = rho / r
     return q * q
+
+
+EFFECT = Effect(name="nose_ogive", hooks={"bearing_factor": area_factor, "drag_factor": area_factor}, params={},
+                reference=__doc__.strip().splitlines()[0])

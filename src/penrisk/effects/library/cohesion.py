@@ -16,6 +16,7 @@ c : effective cohesion [Pa]; bounds [0, 1e5].
 import math
 
 from penrisk.core.jit import jit, lane_inline
+from penrisk.effects.effect import Effect
 
 from penrisk.core.forces import FRICTION_BAND_MPS
 from penrisk.core.layout import DIAM
@@ -33,3 +34,7 @@ def force(z, v, z_max, row, theta):
         s = 1.0
     r = 0.5 * row[DIAM]
     return SKEMPTON_NC * theta[0] * math.pi * r * r * s
+
+
+EFFECT = Effect(name="cohesion", hooks={"extra_force": force}, params={"c": (1000.0, 0.0, 1e5)},
+                reference=__doc__.strip().splitlines()[0])

@@ -21,6 +21,7 @@ C_t : lateral loss coefficient [-]; bounds [0, 20].
 import math
 
 from penrisk.core.jit import jit, lane_inline
+from penrisk.effects.effect import Effect
 
 from penrisk.core.layout import DIAM, L_BODY, RHO
 
@@ -34,3 +35,7 @@ def force(z, v, z_max, row, theta):
     embedded = z if z < length else length
     r = 0.5 * row[DIAM]
     return theta[0] * row[RHO] * math.pi * r * r * v * v * embedded / length
+
+
+EFFECT = Effect(name="tilt_loss", hooks={"extra_force": force}, params={"C_t": (0.5, 0.0, 20.0)},
+                reference=__doc__.strip().splitlines()[0])
