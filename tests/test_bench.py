@@ -41,7 +41,7 @@ def test_numpy_rk23_agrees_with_kernel():
     np.testing.assert_array_equal(n["n_steps"], k["n_steps"])
     np.testing.assert_array_equal(n["bottomed"], k["bottomed"])
     np.testing.assert_allclose(n["payload_peak_g"], k["payload_peak_g"], rtol=1e-9)
-    np.testing.assert_allclose(n["crush_m"], k["crush_m"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(1e3 * n["crush_m"], k["crush_mm"], rtol=0, atol=1e-9)
     assert k["bottomed"].any() and not k["bottomed"].all()  # both limiter regimes covered
 
 

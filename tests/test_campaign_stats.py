@@ -178,7 +178,7 @@ def _two_input_reference(d_star, sigma):
     vv, cc = np.meshgrid(v, cms)
     out = penrisk.simulate_batch({"v0_mps": vv.ravel(), "Cms": cc.ravel()},
                                  base=penrisk.Impact(LAB, WF34, 5.0))
-    depth = out["depth_m"].reshape(vv.shape)
+    depth = out["depth_m"].values.reshape(vv.shape)
     assert (np.diff(depth, axis=1) > 0).all() and (np.diff(depth, axis=0) < 0).all()
     v_star = np.array([np.interp(d_star, depth[j], v, left=V_LOW, right=V_HIGH) for j in range(m)])
     return float(np.mean((v_star - V_LOW) / (V_HIGH - V_LOW)))

@@ -81,9 +81,9 @@ def test_work_energy_balance(case):
     r = penrisk.simulate(_impact(probe, soil, v0=v0), trace=False)
     assert not r.timed_out and not r.diverged
     if case == "crush":
-        assert r.crush_m > 1e-3 and not r.bottomed
+        assert r.crush_mm > 1.0 and not r.bottomed
     if case == "bottomed":
-        assert r.bottomed and r.crush_m == pytest.approx(0.01)
+        assert r.bottomed and r.crush_mm == pytest.approx(10.0)
     assert abs(r.energy_residual) < 1e-6
 
 
@@ -168,10 +168,10 @@ def test_kernel_limiter_plateaus_at_flim_and_crush_is_permanent():
     r = penrisk.simulate(_impact(probe, WF34, v0=9.6))
     f_ll = r.trace.F_LL_N.values
     assert f_ll.max() == pytest.approx(2000.0, rel=1e-9)  # plateau, not beyond
-    assert r.crush_m > 0.005 and not r.bottomed
+    assert r.crush_mm > 5.0 and not r.bottomed
     assert r.payload_peak_g == pytest.approx(2000.0 / (LAB.m_payload_kg * 9.80665), rel=1e-9)
     c = r.trace.y_m.values - r.trace.z_m.values
-    assert r.crush_m == pytest.approx(c.max() - 2000.0 / LAB.limiter.k_ll_Npm, rel=1e-6)
+    assert r.crush_mm == pytest.approx(1e3 * (c.max() - 2000.0 / LAB.limiter.k_ll_Npm), rel=1e-6)
 
 
 def test_bottoming_is_flagged_and_peaks_rise():
@@ -185,7 +185,7 @@ def test_bottoming_is_flagged_and_peaks_rise():
 
 def test_rigid_payload_reads_the_body_deceleration():
     r = penrisk.simulate(_impact(RIGID_LAB, WF34, v0=9.6))
-    assert r.crush_m == 0.0 and not r.bottomed
+    assert r.crush_mm == 0.0 and not r.bottomed
     assert r.payload_peak_g == pytest.approx(r.nose_peak_g, rel=1e-12)
 
 
@@ -342,5 +342,5 @@ def test_diverged_impact_is_flagged_not_returned_as_a_number():
 def test_lab_probe_does_not_crush_at_drop_test_speeds():
     """Table 5: no crush for the 6.24 kN limiter on stone-free quartz sand (#0-#4)."""
     out = penrisk.simulate_batch({"v0_mps": [3.1, 4.3, 6.2, 9.6]}, base=_impact())
-    assert np.all(out["crush_m"] == 0.0)
+    assert np.all(out["crush_mm"] == 0.0)
     assert np.all(np.diff(out["depth_m"]) > 0)  # deeper when faster

@@ -25,6 +25,6 @@ def test_kernel_agrees_with_solve_ivp(case):
     assert k.depth_m == pytest.approx(s["depth_m"], rel=1e-6)
     assert k.payload_peak_g == pytest.approx(s["payload_peak_g"], rel=1e-4)
     assert k.nose_peak_g == pytest.approx(s["nose_peak_g"], rel=1e-4)
-    assert k.crush_m == pytest.approx(s["crush_m"], rel=1e-4, abs=1e-7)
+    assert k.crush_mm == pytest.approx(1e3 * s["crush_m"], rel=1e-4, abs=1e-4)
     assert k.bottomed == s["bottomed"]
     assert k.t_stop_s == pytest.approx(s["t_stop_s"], abs=2 * imp.solver.dt_s)

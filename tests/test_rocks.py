@@ -27,14 +27,14 @@ def test_radius_size_stones_change_little():
     """Tests #5, #6, #11: penetrator-radius stones, depth within a few cm of stone-free."""
     free, stone = _run(0.0), _run(0.1)
     assert stone.depth_m == pytest.approx(free.depth_m, rel=0.05)
-    assert stone.crush_m == 0.0
+    assert stone.crush_mm == 0.0
 
 
 def test_diameter_size_stone_is_much_shallower_and_crushes_the_limiter():
     """Tests #13/#14: 0.315 and 0.377 m (against 0.60-0.62 m stone-free), 15-18 mm crush."""
     free, stone = _run(0.0), _run(0.2)
     assert 0.25 < stone.depth_m < 0.45 and stone.depth_m < 0.7 * free.depth_m
-    assert stone.crush_m > 0.005 and free.crush_m == 0.0
+    assert stone.crush_mm > 5.0 and free.crush_mm == 0.0
 
 
 def test_larger_rock_stops_the_probe_and_bottoms_the_soft_limiter():

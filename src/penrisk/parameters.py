@@ -7,13 +7,16 @@ packs them into the flat float64 rows the compiled kernel reads.
 
 from __future__ import annotations
 
-from penrisk.errors import InputError
 import dataclasses
 import math
 from dataclasses import dataclass, field
 
-G_EARTH = 9.80665
-"""Standard gravity [m/s^2]; also the unit ``g0`` of every peak-g output."""
+from penrisk.core.quantities import G0_MPS2
+from penrisk.core.relations import hard_stop_stiffness, jaky_k0
+from penrisk.errors import InputError
+
+G_EARTH = G0_MPS2
+"""Earth gravity in the lab [m/s^2]: standard gravity, also the unit of every peak-g output."""
 G_MARS = 3.73
 """Mars surface gravity [m/s^2] (the reference paper's value)."""
 
@@ -44,7 +47,7 @@ class LoadLimiter:
 
     @property
     def k_stop(self) -> float:
-        return 50.0 * self.k_ll_Npm if self.k_stop_Npm is None else self.k_stop_Npm
+        return hard_stop_stiffness(self.k_ll_Npm, self.k_stop_Npm)
 
     def validate(self, where: str = "limiter") -> None:
         _positive(where, "f_lim_N", self.f_lim_N)
@@ -134,7 +137,7 @@ class Soil:
             return self.K0
         if self.phi_deg is None:
             raise ParameterError(f"soil {self.name!r}: give phi_deg or K0 (for the shaft friction)")
-        return 1.0 - math.sin(math.radians(self.phi_deg))
+        return jaky_k0(self.phi_deg)
 
     def validate(self, where: str = "soil") -> None:
         _positive(where, "rho_kgm3", self.rho_kgm3)

@@ -354,7 +354,7 @@ _MEMORY_SCRIPT = textwrap.dedent("""
     cur, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    out_bytes = sum(v.nbytes for v in out.values())
+    out_bytes = int(out.nbytes)
     print(json.dumps({"n": n, "dt": dt, "traced_peak_bytes": peak, "maxrss_kib_before": rss0,
                       "maxrss_kib_after": rss1, "output_bytes": out_bytes, "wall_s": wall,
                       "steps": int(out["n_steps"].sum())}))

@@ -92,7 +92,7 @@ MAX_TRACE_POINTS = 200
 PENALTY = 30.0
 """Normalised residual given to a value the model could not predict (diverged run)."""
 
-_KERNEL_COLUMN = {q: (OUTPUTS.index(k), scale) for k, (q, scale) in FROM_KERNEL.items()}
+_KERNEL_COLUMN = {q: (OUTPUTS.index(k), scale) for q, (k, scale) in FROM_KERNEL.items()}
 _TRACE_INDEX = {s: [name for name, _, _ in TRACE].index(TRACE_CHANNEL[s])
                 for s in SERIES_SIGNALS}
 

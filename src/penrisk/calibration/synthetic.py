@@ -181,7 +181,7 @@ def synthetic_campaign(path, effect=None, theta: Sequence[float] | None = None, 
         depth = out["depth_m"][i] + nz["depth_m"] * rng.standard_normal()
         pay = out["payload_peak_g"][i] * (1 + nz["peak_rel"] * rng.standard_normal())
         nose = out["nose_peak_g"][i] * (1 + nz["peak_rel"] * rng.standard_normal())
-        crush = out["crush_m"][i] * 1e3
+        crush = out["crush_mm"][i]
         if crush > 0:
             crush = max(0.0, crush + nz["crush_mm"] * rng.standard_normal())
         values = {"depth_m": (max(depth, 0.0), sig["depth_m"]),

@@ -17,9 +17,12 @@ import numpy as np
 from penrisk.campaign.config import CampaignConfig
 from penrisk.campaign.sampling import UnitSampler
 from penrisk.core.layout import DT, INPUTS
+from penrisk.core.quantities import SCHEMA, attrs as quantity_attrs
+from penrisk.core.relations import hard_stop_stiffness, jaky_k0
 from penrisk.core.stability import SAFETY, max_stable_dt
 from penrisk.parameters import Impact
-from penrisk.simulate import rows_from_table, run_rows
+from penrisk.rows import probe_columns, rows_from_table
+from penrisk.simulate import run_rows
 from penrisk.core.stepsize import choose_dt
 from penrisk.terrain.rocks import RockField
 
@@ -35,15 +38,6 @@ _COLUMN.update({f"limiter.{k}": k for k in ("f_lim_N", "k_ll_Npm", "stroke_m", "
 _COLUMN.update({"impact.v0_mps": "v0_mps", "impact.gravity_mps2": "gravity_mps2",
                 "probe.gravity_mps2": "gravity_mps2", "impact.rock_bluntness": "rock_bluntness",
                 "solver.dt_s": "dt_s"})
-
-UNITS = {
-    "m_prim_kg": "kg", "m_payload_kg": "kg", "diameter_m": "m", "body_length_m": "m",
-    "nose_length_m": "m", "ogive_radius_m": "m", "gravity_mps2": "m/s^2", "f_lim_N": "N",
-    "k_ll_Npm": "N/m", "stroke_m": "m", "k_stop_Npm": "N/m", "guard_m": "m", "v0_mps": "m/s",
-    "rock_density_kgm3": "kg/m^3", "rock_bluntness": "1", "dt_s": "s", "rho_kgm3": "kg/m^3",
-    "E_Pa": "Pa", "nu": "1", "mu": "1", "phi_deg": "degree", "K0": "1", "Cd": "1", "Cms": "1",
-}
-
 
 @dataclass
 class Plan:
@@ -103,19 +97,8 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
     out: dict[str, np.ndarray] = {"sample": idx, "terrain": terrain.astype(np.int16),
                                   "design": design.astype(np.int16),
                                   "replicate": plan.sampler.replicate(idx).astype(np.int16)}
-    probe, lim = cfg.probe, cfg.probe.limiter
-    base = {
-        "m_prim_kg": probe.m_prim_kg, "m_payload_kg": probe.m_payload_kg,
-        "diameter_m": probe.diameter_m, "body_length_m": probe.body_length_m,
-        "nose_length_m": probe.nose_length_m, "ogive_radius_m": probe.ogive_radius_m,
-        "gravity_mps2": probe.gravity_mps2, "has_limiter": 0.0 if lim is None else 1.0,
-        "f_lim_N": 1.0 if lim is None else lim.f_lim_N,
-        "k_ll_Npm": 1.0 if lim is None else lim.k_ll_Npm,
-        "stroke_m": 0.0 if lim is None else lim.stroke_m,
-        "k_stop_Npm": np.nan if lim is None or lim.k_stop_Npm is None else lim.k_stop_Npm,
-        "guard_m": 0.0 if lim is None else lim.guard_m,
-        "dt_s": cfg.solver.dt_s, "rock_bluntness": Impact.rock_bluntness, "v0_mps": np.nan,
-    }
+    base = {**probe_columns(cfg.probe), "gravity_mps2": cfg.probe.gravity_mps2,
+            "dt_s": cfg.solver.dt_s, "rock_bluntness": Impact.rock_bluntness, "v0_mps": np.nan}
     for k, v in base.items():
         table[k] = np.full(n, float(v))
     rock_density = np.full(n, Impact.rock_density_kgm3)
@@ -137,8 +120,7 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
             table[_COLUMN[k]] = col
         out[k] = col
     # The hard stop follows the limiter stiffness unless set (MODEL.md: 50 k_LL).
-    table["k_stop_Npm"] = np.where(np.isnan(table["k_stop_Npm"]), 50.0 * table["k_ll_Npm"],
-                                   table["k_stop_Npm"])
+    table["k_stop_Npm"] = hard_stop_stiffness(table["k_ll_Npm"], table["k_stop_Npm"])
 
     # ---- soil class per row, then its parameters
     weights = np.array([[cfg.terrains[t].soil_weights.get(s, 0.0) for s in plan.soil_names]
@@ -177,7 +159,7 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
                 effect_cols[p][rows] = vals[p]
         given_k0 = sc.base.K0 is not None or "K0" in sc.dists
         if not given_k0:
-            vals["K0"] = 1.0 - np.sin(np.radians(vals["phi_deg"]))
+            vals["K0"] = jaky_k0(vals["phi_deg"])
         for k in soil_cols:
             soil_cols[k][rows] = vals[k]
     for k in ("rho_kgm3", "E_Pa", "nu", "mu", "K0", "Cd", "Cms"):
@@ -214,7 +196,7 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
     for k in ("depth_m", "payload_peak_g", "nose_peak_g", "t_stop_s", "exposed_length_m",
               "payload_pulse_s"):
         out[k] = res[k]
-    out["crush_mm"] = res["crush_m"] * 1e3
+    out["crush_mm"] = res["crush_mm"]
     for k in ("bottomed", "timed_out", "diverged"):
         out[k] = res[k]
     _judge(cfg, out, rock_d >= table["diameter_m"])
@@ -240,39 +222,23 @@ def _judge(cfg: CampaignConfig, out: dict, big_rock: np.ndarray) -> None:
 
 
 def variable_attrs(plan: Plan) -> dict[str, dict]:
-    """``units``, ``long_name`` and flag attributes of every result variable."""
-    attrs = {
-        "sample": {"units": "1", "long_name": "sample index (row of the campaign's design)"},
-        "terrain": {"units": "1", "long_name": "terrain", "flag_values": np.arange(len(plan.terrain_names), dtype=np.int16),
-                    "flag_meanings": " ".join(plan.terrain_names)},
-        "design": {"units": "1", "long_name": "design index (grid over [design])"},
-        "replicate": {"units": "1", "long_name": "randomised replicate (sobol sampler; 0 otherwise)"},
-        "soil_class": {"units": "1", "long_name": "soil class", "flag_values": np.arange(len(plan.soil_names), dtype=np.int16),
-                       "flag_meanings": " ".join(plan.soil_names)},
-        "rock_diameter_m": {"units": "m", "long_name": "diameter of the largest rock met by the nose (0: none)"},
-        "rock_hit": {"units": "1", "long_name": "the nose met a rock", "flag_values": np.array([0, 1], dtype=np.int8),
-                     "flag_meanings": "false true"},
-        "dt_s": {"units": "s", "long_name": "RK23 step used (the configured step, or half the "
-                                             "stability limit where that is smaller)"},
-        "rock_abundance": {"units": "1", "long_name": "rock abundance k of the terrain (fraction of area)"},
-        "depth_m": {"units": "m", "long_name": "penetration depth of the nose tip"},
-        "payload_peak_g": {"units": "1", "long_name": "peak payload deceleration in g0"},
-        "nose_peak_g": {"units": "1", "long_name": "peak nose deceleration in g0"},
-        "crush_mm": {"units": "mm", "long_name": "final plastic crush of the load limiter"},
-        "t_stop_s": {"units": "s", "long_name": "time when both bodies stopped moving down"},
-        "exposed_length_m": {"units": "m", "long_name": "body length left above the surface"},
-        "payload_pulse_s": {"units": "s", "long_name": "time the payload deceleration stays above half its peak"},
-        "success": {"units": "1", "long_name": "landing success (all criteria met)",
-                    "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "false true"},
-        "failure_mode": {"units": "1", "long_name": "first failure cause",
-                         "flag_values": np.arange(len(FAILURE_MODES), dtype=np.int8),
-                         "flag_meanings": " ".join(FAILURE_MODES)},
-    }
-    for k in ("bottomed", "timed_out", "diverged"):
-        attrs[k] = {"units": "1", "long_name": {"bottomed": "load limiter ran out of stroke",
-                                                "timed_out": "t_max reached before stopping",
-                                                "diverged": "integration diverged"}[k],
-                    "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "false true"}
+    """CF attributes (units, long_name, flags) of every result variable, from the schema."""
+    def flags(names, dtype):
+        return {"flag_values": np.arange(len(names), dtype=dtype), "flag_meanings": " ".join(names)}
+
+    names = ("sample", "design", "replicate", "rock_abundance", "rock_hit", "success",
+             "depth_m", "payload_peak_g", "nose_peak_g", "crush_mm", "t_stop_s",
+             "exposed_length_m", "payload_pulse_s", "bottomed", "timed_out", "diverged")
+    attrs = {name: quantity_attrs(name) for name in names}
+    attrs["terrain"] = {**quantity_attrs("terrain"), **flags(plan.terrain_names, np.int16)}
+    attrs["soil_class"] = {**quantity_attrs("soil_class"), **flags(plan.soil_names, np.int16)}
+    attrs["failure_mode"] = {**quantity_attrs("failure_mode"), **flags(FAILURE_MODES, np.int8)}
+    attrs["rock_diameter_m"] = quantity_attrs(
+        "rock_diameter_m", "diameter of the largest rock met by the nose (0: none)")
+    attrs["dt_s"] = quantity_attrs("dt_s", "RK23 step used (the configured step, or half the "
+                                           "stability limit where that is smaller)")
+    for name in ("terrain", "soil_class", "failure_mode"):
+        attrs[name].pop("units", None)  # CF: a flag variable has no units
     effect_params = set(plan.effect_params)
     for name in plan.input_variables:
         if name in effect_params:
@@ -282,5 +248,6 @@ def variable_attrs(plan: Plan) -> dict[str, dict]:
                                         f"{plan.cfg.model.name})"}
             continue
         field_ = name.split(".")[-1]
-        attrs[name] = {"units": UNITS.get(field_, "1"), "long_name": f"sampled input {name}"}
+        attrs[name] = {"units": SCHEMA[field_].units if field_ in SCHEMA else "1",
+                       "long_name": f"sampled input {name}"}
     return attrs

@@ -11,6 +11,7 @@ import numpy as np
 import xarray as xr
 
 from penrisk.measurements.droptests import MEASURED, SERIES_SIGNALS, drop_test_impacts
+from penrisk.core.quantities import KERNEL_SCALE, flag_attrs, quantity, units
 from penrisk.parameters import Soil, Solver
 
 QUANTITIES = ("depth_m", "payload_peak_g", "nose_peak_g", "crush_mm")
@@ -20,18 +21,12 @@ SERIES_QUANTITIES = tuple(f"series_{s}" for s in SERIES_SIGNALS)
 """The time-series signals compared: ``series_payload_g``, ``series_nose_g``,
 ``series_depth_m``."""
 
-UNITS = {"depth_m": "m", "payload_peak_g": "g0", "nose_peak_g": "g0", "crush_mm": "mm",
-          "series_payload_g": "g0", "series_nose_g": "g0", "series_depth_m": "m"}
-LONG_NAMES = {"depth_m": "penetration depth (deepest point of the nose tip)",
-         "payload_peak_g": "peak payload deceleration",
-         "nose_peak_g": "peak nose deceleration",
-         "crush_mm": "final load limiter crush",
-         "series_payload_g": "payload deceleration",
-         "series_nose_g": "nose deceleration",
-         "series_depth_m": "nose tip depth"}
-# kernel output -> (name here, scale to the campaign's unit)
-FROM_KERNEL = {"depth_m": ("depth_m", 1.0), "payload_peak_g": ("payload_peak_g", 1.0),
-                "nose_peak_g": ("nose_peak_g", 1.0), "crush_m": ("crush_mm", 1e3)}
+UNITS = {q: units(q) for q in QUANTITIES + SERIES_QUANTITIES}
+"""Units of each compared quantity (from :mod:`penrisk.core.quantities`)."""
+LONG_NAMES = {q: quantity(q).long_name for q in QUANTITIES + SERIES_QUANTITIES}
+FROM_KERNEL = {q: KERNEL_SCALE.get(q, (q, 1.0)) for q in QUANTITIES}
+"""``{quantity: (kernel output, factor)}``: where each compared quantity is in the kernel's
+output row (:data:`penrisk.core.layout.OUTPUTS`)."""
 # trace channel -> series signal
 TRACE_CHANNEL = {"payload_g": "payload_g", "nose_g": "nose_g", "depth_m": "z_m"}
 FLAGS = ("bottomed", "timed_out", "diverged")
@@ -97,8 +92,8 @@ def predict_drop_tests(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None, 
                                labels=ids)
 
     data: dict[str, tuple] = {}
-    for kname, (q, scale) in FROM_KERNEL.items():
-        data[f"predicted_{q}"] = ("test", outputs[kname] * scale,
+    for q in QUANTITIES:
+        data[f"predicted_{q}"] = ("test", outputs[q],
                                   {"units": UNITS[q], "long_name": f"predicted {LONG_NAMES[q]}"})
     data["predicted_t_stop_s"] = ("test", outputs["t_stop_s"],
                                   {"units": "s", "long_name": "predicted time when both "
@@ -108,7 +103,7 @@ def predict_drop_tests(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None, 
                                           "predicted run's work-energy balance"})
     for flag in FLAGS:
         data[flag] = ("test", np.asarray(outputs[flag], dtype=bool),
-                      {"units": "", "long_name": FLAG_LONG_NAMES[flag]})
+                      flag_attrs(FLAG_LONG_NAMES[flag]))
 
     series = {s: np.full(t_meas.shape, np.nan) for s in SERIES_SIGNALS}
     for i, tr in zip(trace_rows, traces):

@@ -20,6 +20,7 @@ from penrisk.compare.predict import (
     UNITS,
     predict_drop_tests,
 )
+from penrisk.core.quantities import flag_attrs, unit_label
 from penrisk.io.files import write_text_atomic
 from penrisk.measurements.droptests import drop_test_impacts, read_drop_tests
 from penrisk.parameters import Soil
@@ -225,7 +226,7 @@ class CompareResult:
         if not self.rmse:
             lines.append("  (the campaign has no measured values)")
         for q, v in self.rmse.items():
-            unit = "g" if UNITS[q] == "g0" else UNITS[q]
+            unit = unit_label(q)
             fmt = ".4f" if unit == "m" else ".2f"
             what = "samples" if q.startswith("series_") else "tests"
             text = f"  {q:<17} {_cell(v, fmt, 8)} {unit:<2}  over {self.rmse_n[q]:>4} {what}"
@@ -285,8 +286,8 @@ def compare_drop_tests(path_or_ds, soils: Mapping[str, Soil] | None = None, mode
     for name, var in pred.data_vars.items():
         out[name] = (var.dims, var.values, dict(var.attrs))
     valid = ~(pred["diverged"].values | pred["timed_out"].values)
-    out["in_rmse"] = ("test", valid, {"units": "", "long_name": "the prediction is valid "
-                                      "(neither diverged nor timed out) and enters the RMSE"})
+    out["in_rmse"] = ("test", valid, flag_attrs("the prediction is valid (neither diverged "
+                                                "nor timed out) and enters the RMSE"))
 
     rmse, rmse_n = {}, {}
     for q in QUANTITIES:

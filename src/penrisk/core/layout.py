@@ -2,41 +2,18 @@
 
 The kernel never sees a Python object: one impact is one float64 row of ``INPUTS``
 (raw SI values, named like the dataclass fields), and its result is one float64 row of
-``OUTPUTS``.  Module-level integer constants are compile-time constants for numba, so
+``OUTPUTS``.  Names, units and meanings are those of :mod:`penrisk.core.quantities`; the
+kernel keeps every value in SI (the crush in metres, reported as ``crush_mm``).  Module-level integer constants are compile-time constants for numba, so
 ``row[V0]`` costs a load at a fixed offset.  Effect parameters ``theta`` follow the base
 inputs, from column ``N_INPUTS`` on, in the order the model variant declares them.
 """
 
 from __future__ import annotations
 
-# ---- input row ------------------------------------------------------------------
-INPUTS = (
-    "v0_mps",          # impact velocity [m/s], > 0, downward
-    "gravity_mps2",    # local gravity [m/s^2] (0 allowed: the drag oracle)
-    "m_prim_kg",       # primary structure [kg]
-    "m_payload_kg",    # payload [kg]
-    "has_limiter",     # 1.0: payload on a load limiter; 0.0: rigid, one body
-    "f_lim_N",         # limiter crush force [N]
-    "k_ll_Npm",        # limiter elastic stiffness [N/m]
-    "stroke_m",        # usable crush stroke [m]
-    "k_stop_Npm",      # hard stop and guard stiffness [N/m]
-    "guard_m",         # payload lift-off allowed before the guard [m]
-    "diameter_m",      # body diameter [m]
-    "body_length_m",   # full body length, nose and cylinder [m]
-    "nose_length_m",   # ogive nose length [m] (effects only)
-    "ogive_radius_m",  # ogive radius [m] (effects only)
-    "rho_kgm3",        # soil density [kg/m^3]
-    "E_Pa",            # soil elastic modulus [Pa]
-    "nu",              # soil Poisson ratio [-]
-    "mu",              # wall friction coefficient [-]
-    "K0",              # lateral earth pressure coefficient [-]
-    "Cd",              # dispersion drag coefficient [-]
-    "Cms",             # mechanical strength coefficient [-]
-    "dt_s",            # RK23 step [s]
-    "rock_diameter_m", # diameter of the rock the nose meets [m]; 0: no rock
-    "rock_mass_kg",    # its mass [kg]
-    "rock_bluntness",  # bearing and drag of a nose-riding rock relative to its disc [-]
-)
+from penrisk.core.quantities import G0_MPS2, IMPACT_INPUTS, TRACE_CHANNELS
+
+# ---- input row: the quantities of penrisk.core.quantities.IMPACT_INPUTS, in order ---
+INPUTS = tuple(q.name for q in IMPACT_INPUTS)
 (V0, GRAV, M_PRIM, M_PL, HAS_LL, F_LIM, K_LL, STROKE, K_STOP, GUARD, DIAM, L_BODY, L_NOSE,
  R_OGIVE, RHO, E_SOIL, NU, MU, K0, CD, CMS, DT, ROCK_D, ROCK_M, ROCK_BLUNT) = range(len(INPUTS))
 N_INPUTS = len(INPUTS)
@@ -46,7 +23,7 @@ OUTPUTS = (
     "depth_m",             # deepest nose-tip depth (Hermite peak) [m]
     "payload_peak_g",      # max F_LL / (m_pl g0) [g0]
     "nose_peak_g",         # max (F_soil - F_LL) / (m_prim g0) [g0]
-    "crush_m",             # final plastic crush of the limiter [m]
+    "crush_m",             # final plastic crush of the limiter [m] (results: crush_mm)
     "bottomed",            # 1.0 if the limiter ran out of stroke under load
     "timed_out",           # 1.0 if t_max was reached before both bodies stopped
     "t_stop_s",            # time when both bodies stopped moving down [s]
@@ -62,20 +39,9 @@ OUTPUTS = (
 N_OUTPUTS = len(OUTPUTS)
 
 # ---- trace channels (recorded for the impacts asked for only) -------------------
-TRACE = (
-    ("t_s", "s", "time since impact"),
-    ("z_m", "m", "nose tip depth below the surface"),
-    ("v_mps", "m/s", "primary velocity (positive down)"),
-    ("y_m", "m", "payload position (positive down, 0 at impact)"),
-    ("u_mps", "m/s", "payload velocity (positive down)"),
-    ("F_ms_N", "N", "soil bearing (mechanical strength) force"),
-    ("F_dd_N", "N", "dispersion drag force"),
-    ("F_fr_N", "N", "shaft friction force"),
-    ("F_eff_N", "N", "force added by switched-on effects"),
-    ("F_LL_N", "N", "load limiter force on the payload"),
-    ("payload_g", "1", "payload accelerometer, deceleration in g0"),
-    ("nose_g", "1", "nose accelerometer, deceleration in g0"),
-)
+TRACE = tuple((q.name if q.name != "time" else "t_s", q.units, q.long_name)
+              for q in TRACE_CHANNELS)
+"""``(name, units, long_name)`` of each trace column (column 0 is the time)."""
 N_TRACE = len(TRACE)
 
-G0 = 9.80665  # the unit of every peak-g output [m/s^2]
+G0 = G0_MPS2  # the unit of every peak-g output [m s-2]

@@ -1,0 +1,134 @@
+"""Kernel rows from penrisk's objects: the one place an impact becomes a float64 row.
+
+``simulate`` (:func:`impact_row`, one :class:`~penrisk.parameters.Impact`), drop-test
+predictions and Monte Carlo campaigns (:func:`probe_columns`, then :func:`rows_from_table`
+on sampled columns) all build their rows here, so a probe or a soil means the same row
+whichever way it came in.  Columns are the quantities of :data:`penrisk.core.layout.INPUTS`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from penrisk.core.layout import DT, INPUTS, N_INPUTS
+from penrisk.core.relations import hard_stop_stiffness
+from penrisk.effects.registry import BASELINE, Model
+from penrisk.parameters import Impact, ParameterError, Probe, Soil
+
+
+def probe_columns(probe: Probe) -> dict[str, float]:
+    """The probe's and its limiter's input columns.
+
+    A rigid payload (no limiter) never reads the limiter columns; finite placeholder
+    values keep its row clean.  ``k_stop_Npm`` is NaN where the limiter does not set it:
+    it then follows ``k_ll_Npm`` (:func:`penrisk.core.relations.hard_stop_stiffness`),
+    which a campaign may sample, so the rule is applied once the row's ``k_ll_Npm`` is known.
+    """
+    lim = probe.limiter
+    return {
+        "m_prim_kg": probe.m_prim_kg,
+        "m_payload_kg": probe.m_payload_kg,
+        "has_limiter": 0.0 if lim is None else 1.0,
+        "f_lim_N": 1.0 if lim is None else lim.f_lim_N,
+        "k_ll_Npm": 1.0 if lim is None else lim.k_ll_Npm,
+        "stroke_m": 0.0 if lim is None else lim.stroke_m,
+        "k_stop_Npm": (1.0 if lim is None else
+                       np.nan if lim.k_stop_Npm is None else float(lim.k_stop_Npm)),
+        "guard_m": 0.0 if lim is None else lim.guard_m,
+        "diameter_m": probe.diameter_m,
+        "body_length_m": probe.body_length_m,
+        "nose_length_m": probe.nose_length_m,
+        "ogive_radius_m": probe.ogive_radius_m,
+    }
+
+
+def soil_columns(soil: Soil) -> dict[str, float]:
+    """The soil's input columns (``K0`` by Jaky from ``phi_deg`` where not given)."""
+    return {"rho_kgm3": soil.rho_kgm3, "E_Pa": soil.E_Pa, "nu": soil.nu, "mu": soil.mu,
+            "K0": soil.k0, "Cd": soil.Cd, "Cms": soil.Cms}
+
+
+def impact_row(impact: Impact, model: Model = BASELINE, theta: Sequence[float] | None = None) -> np.ndarray:
+    """The kernel's input row for one :class:`~penrisk.parameters.Impact` [SI units]."""
+    impact.validate()
+    values = {
+        "v0_mps": impact.v0_mps,
+        "gravity_mps2": impact.gravity,
+        **probe_columns(impact.probe),
+        **soil_columns(impact.soil),
+        "dt_s": impact.solver.dt_s,
+        "rock_diameter_m": impact.rock_diameter_m,
+        "rock_mass_kg": impact.rock_mass_kg,
+        "rock_bluntness": impact.rock_bluntness,
+    }
+    values["k_stop_Npm"] = float(hard_stop_stiffness(values["k_ll_Npm"], values["k_stop_Npm"]))
+    theta = model.theta if theta is None else list(theta)
+    if len(theta) != len(model.param_names):
+        raise ParameterError(f"model {model.name} takes {len(model.param_names)} effect "
+                             f"parameters {model.param_names}, got {len(theta)}")
+    row = np.array([values[k] for k in INPUTS] + [float(t) for t in theta], dtype=np.float64)
+    if impact.solver.depth_tol_m is not None:
+        from penrisk.core.stepsize import choose_dt
+        row[DT] = choose_dt(row[None, :], impact.solver.depth_tol_m)[0]
+    return row
+
+
+def rows_from_table(table: Mapping[str, object], base: Impact | None = None,
+                    model: Model = BASELINE) -> np.ndarray:
+    """Kernel rows from columns: every key of ``INPUTS`` (or an effect parameter name).
+
+    Columns broadcast against each other; a column that is not given comes from ``base``.
+    """
+    names = list(INPUTS) + model.param_names
+    unknown = [k for k in table if k not in names]
+    if unknown:
+        from penrisk._util import did_you_mean
+        k = unknown[0]
+        raise ParameterError(f"unknown impact column {k!r}{did_you_mean(k, names)}; "
+                             f"columns are {', '.join(names)}")
+    defaults = impact_row(base, model) if base is not None else None
+    arrays = [np.asarray(v, dtype=np.float64) for v in table.values()]
+    n = np.broadcast_shapes(*(a.shape for a in arrays)) if arrays else (1,)
+    if len(n) != 1:
+        raise ParameterError(f"impact columns must be 1-D arrays or scalars, got shape {n}")
+    rows = np.empty((n[0], len(names)), dtype=np.float64)
+    for j, name in enumerate(names):
+        if name in table:
+            rows[:, j] = np.broadcast_to(np.asarray(table[name], dtype=np.float64), n)
+        elif defaults is not None:
+            rows[:, j] = defaults[j]
+        elif j >= N_INPUTS:
+            rows[:, j] = model.theta[j - N_INPUTS]  # an effect parameter: the model's value
+        else:
+            raise ParameterError(f"impact column {name!r} is missing and no base impact is given")
+    validate_rows(rows)
+    return rows
+
+
+def validate_rows(rows: np.ndarray) -> None:
+    bad = ~np.isfinite(rows)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise ParameterError(f"impact row {i}: column {INPUTS[j] if j < N_INPUTS else j!r} is "
+                             f"{rows[i, j]!r}; every input must be a finite number")
+    from penrisk.core import layout as L
+    for col, test, what in (
+        (L.V0, rows[:, L.V0] > 0, "must be > 0 (moving down at impact)"),
+        (L.M_PRIM, rows[:, L.M_PRIM] > 0, "must be > 0"),
+        (L.M_PL, rows[:, L.M_PL] > 0, "must be > 0"),
+        (L.GRAV, rows[:, L.GRAV] >= 0, "must be >= 0"),
+        (L.NU, (rows[:, L.NU] >= 0) & (rows[:, L.NU] < 0.5), "must be in [0, 0.5)"),
+        (L.DT, rows[:, L.DT] > 0, "must be > 0"),
+        (L.DIAM, rows[:, L.DIAM] > 0, "must be > 0"),
+        (L.E_SOIL, rows[:, L.E_SOIL] > 0, "must be > 0"),
+        (L.RHO, rows[:, L.RHO] > 0, "must be > 0"),
+        (L.K_LL, (rows[:, L.HAS_LL] == 0) | (rows[:, L.K_LL] > 0), "must be > 0"),
+        (L.F_LIM, (rows[:, L.HAS_LL] == 0) | (rows[:, L.F_LIM] > 0), "must be > 0"),
+    ):
+        if not test.all():
+            i = int(np.argmin(test))
+            raise ParameterError(f"impact row {i}: {INPUTS[col]} = {rows[i, col]!r} {what}")
+
+
