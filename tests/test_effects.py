@@ -1,5 +1,6 @@
 """Effects: named, switchable terms compiled into the kernel; user effects from a file."""
 
+import dataclasses
 import textwrap
 
 import pytest
@@ -128,3 +129,48 @@ def test_a_user_effect_cannot_take_a_library_name(tmp_path):
     with pytest.raises(EffectError, match="effect name 'tilt_loss' is already taken by "
                                           "penrisk's effect library"):
         load_effects_file(path)
+
+
+def test_the_step_check_covers_the_effects_switched_on():
+    """Cohesion at its upper bound is a stiff damper inside the friction band: the check
+    measures it from the variant's kernel and refuses the default step.  The rate is held
+    against the derivative written out here: F_c = 9 c A v / 1e-3 m/s in the band."""
+    import math
+
+    from penrisk.core.stability import StepSizeError
+    from penrisk.presets import MARS_DEM, MML
+    from penrisk.simulate import impact_row
+
+    c = 1e5
+    model = penrisk.Model(["cohesion"], {"cohesion.c": c})
+    impact = penrisk.Impact(MML, MARS_DEM, 50.0)
+    row = impact_row(impact, model)[None, :]
+    terms = model.stability_terms(row)
+    area = math.pi * (0.5 * MML.diameter_m) ** 2
+    damping = [v for k, v in terms.items() if "damping" in k][0]
+    assert damping[0][0] == pytest.approx(9.0 * c * area / 1e-3 / MML.m_prim_kg, rel=1e-6)
+    with pytest.raises(StepSizeError, match="effects cohesion: damping") as err:
+        penrisk.simulate(impact, model=model, trace=False)
+    suggested = float(str(err.value).split("dt <= ")[1].split(" s")[0])
+    ok = penrisk.simulate(dataclasses.replace(impact, solver=penrisk.Solver(dt_s=suggested)),
+                          model=model, trace=False)
+    assert not ok.diverged and ok.depth_m > 0
+    # the baseline adds no term, and a small cohesion passes at the default step
+    assert penrisk.BASELINE.stability_terms(row[:, :-1]) == {}
+    penrisk.simulate(impact, model=penrisk.Model(["cohesion"], {"cohesion.c": 10.0}), trace=False)
+
+
+def test_the_step_check_names_every_term_it_refuses():
+    from penrisk.core.layout import DT
+    from penrisk.core.stability import StepSizeError, check_step
+    from penrisk.presets import LAB, WF34
+    from penrisk.simulate import impact_row
+
+    row = impact_row(penrisk.Impact(LAB, WF34, 9.6))[None, :]
+    row[0, DT] = 5e-3
+    with pytest.raises(StepSizeError) as err:
+        check_step(row)
+    text = str(err.value)
+    assert "terms of the model" in text
+    for term in ("soil elastic stiffness", "load limiter stiffness", "shaft friction"):
+        assert term in text

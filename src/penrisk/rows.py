@@ -71,7 +71,8 @@ def impact_row(impact: Impact, model: Model = BASELINE, theta: Sequence[float] |
     row = np.array([values[k] for k in INPUTS] + [float(t) for t in theta], dtype=np.float64)
     if impact.solver.depth_tol_m is not None:
         from penrisk.core.stepsize import choose_dt
-        row[DT] = choose_dt(row[None, :], impact.solver.depth_tol_m)[0]
+        row[DT] = choose_dt(row[None, :], impact.solver.depth_tol_m,
+                            model.stability_terms(row[None, :]))[0]
     return row
 
 

@@ -82,7 +82,7 @@ def run_rows(rows: np.ndarray, *, model: Model = BASELINE, t_max_s: float = 2.0,
                              f"for model {model.name}, got {rows.shape}")
     if not (t_max_s > 0):
         raise ParameterError(f"t_max_s = {t_max_s!r} must be > 0")
-    check_step(rows, labels)
+    check_step(rows, labels, model.stability_terms(rows))
     kernel = model.kernel
     out = np.empty((len(rows), N_OUTPUTS))
     trace_rows = list(trace_rows)

@@ -97,7 +97,8 @@ _TRACE_INDEX = {s: [name for name, _, _ in TRACE].index(TRACE_CHANNEL[s])
                 for s in SERIES_SIGNALS}
 
 
-def calibration_dt(rows: np.ndarray, dt_s: float | None = None) -> np.ndarray:
+def calibration_dt(rows: np.ndarray, dt_s: float | None = None,
+                   extra: dict | None = None) -> np.ndarray:
     """The step per row [s]: ``dt_s`` if given, else ``min(DT_CAP_S, SAFETY * max_stable_dt)``.
 
     Not :func:`penrisk.core.stepsize.choose_dt`: that bound is for a stated depth accuracy;
@@ -105,7 +106,7 @@ def calibration_dt(rows: np.ndarray, dt_s: float | None = None) -> np.ndarray:
     to give on Table 5 (see ``DT_CAP_S``)."""
     if dt_s is not None:
         return np.full(len(rows), float(dt_s))
-    return np.minimum(DT_CAP_S, SAFETY * max_stable_dt(rows))
+    return np.minimum(DT_CAP_S, SAFETY * max_stable_dt(rows, extra))
 
 
 def trace_noise(values: np.ndarray) -> float:
@@ -251,10 +252,11 @@ class CampaignEvaluator:
         impacts = drop_test_impacts(ds, soils, Solver(dt_s=1e-5, t_max_s=self.t_max_s))
         from penrisk.simulate import impact_row
         self.base_rows = np.stack([impact_row(i, model) for i in impacts])
-        self.base_rows[:, DT] = calibration_dt(self.base_rows, dt_s)
+        self.base_rows[:, DT] = calibration_dt(self.base_rows, dt_s,
+                                               model.stability_terms(self.base_rows))
         if dt_s is not None:  # a step the user chose must be stable at the start values
             from penrisk.core.stability import check_step
-            check_step(self.base_rows, self.test_ids)
+            check_step(self.base_rows, self.test_ids, model.stability_terms(self.base_rows))
         self.n_theta = len(model.param_names)
         self.trace_average = bool(trace_average)
         self.dt_s = dt_s
@@ -400,7 +402,7 @@ class CampaignEvaluator:
         # A trial may stiffen a term (a large Cd): never step beyond the stable step, but
         # never below a quarter of the campaign's own step either (a trial that needs that
         # is far from the data: it may diverge, and is then penalised).
-        stable = SAFETY * max_stable_dt(rows)
+        stable = SAFETY * max_stable_dt(rows, self.model.stability_terms(rows))
         rows[:, DT] = np.minimum(rows[:, DT], np.maximum(stable, 0.25 * rows[:, DT]))
         return rows
 

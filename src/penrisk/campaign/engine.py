@@ -184,10 +184,12 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
     # A sampled soil can be stiff enough that the configured step cannot be stable for that
     # sample (the friction band, mostly): such a sample runs at half its stability limit
     # instead of stopping the campaign; the step each sample used is kept in the result.
+    # The effects' own stiffness counts (cohesion near its upper bound is a stiff damper).
+    extra = model.stability_terms(rows)
     if cfg.solver.depth_tol_m is not None:
-        rows[:, DT] = choose_dt(rows, cfg.solver.depth_tol_m)
+        rows[:, DT] = choose_dt(rows, cfg.solver.depth_tol_m, extra)
     else:
-        rows[:, DT] = np.minimum(rows[:, DT], SAFETY * max_stable_dt(rows))
+        rows[:, DT] = np.minimum(rows[:, DT], SAFETY * max_stable_dt(rows, extra))
     out["dt_s"] = rows[:, DT].copy()
     res, _ = run_rows(rows, model=model, t_max_s=cfg.solver.t_max_s, parallel=parallel,
                       labels=[f"sample {i}" for i in idx])

@@ -31,6 +31,7 @@ from numba import config as _numba_config, prange
 from penrisk.core.jit import jit, lane_inline
 
 from penrisk.core.forces import (
+    FRICTION_BAND_MPS,
     bearing_stiffnesses,
     bearing_force,
     drag_force,
@@ -685,3 +686,61 @@ def run_serial(rows, t_max, out):
     n = rows.shape[0]
     run_lanes(rows, np.arange(n), t_max, out, np.full(n, -1, dtype=np.int64),
               np.zeros((0, 1, N_TRACE)), 1, np.zeros(0, dtype=np.int64))
+
+
+EFFECT_GRID_Z = 12
+EFFECT_GRID_V = 12
+
+
+@jit(parallel=True)
+def effect_rates(rows, z_top, out):
+    """The stiffest the switched-on effects make the soil force, per row, measured.
+
+    ``out[i, 0]`` receives the largest ``|dF/dz|`` [N/m] and ``out[i, 1]`` the largest
+    ``|dF/dv|`` [N s/m] of the effects' force terms over depths ``0 < z <= z_top[i]`` (an
+    upper bound of the depth reached) and speeds ``0 < v <= v0``: the extra force, the
+    drag's factor (``Cd rho A v^2`` times it) and the bearing factor's speed dependence
+    (``f_ms0 z db/dv``).  The speed grid starts inside the friction band, ``v < 1e-3 m/s``,
+    where effects that switch off at rest are steepest.  Central differences; the step
+    check turns the two into the rates of a spring and a damper
+    (:func:`penrisk.core.stability.effect_terms`).  Baseline: zeros.
+    """
+    n = rows.shape[0]
+    for i in prange(n):
+        r = rows[i]
+        row = row_values(r, (0, 0, 1))
+        theta = theta_values(r, (0, 0, 1))
+        radius = 0.5 * r[DIAM]
+        area = math.pi * radius * radius
+        f_ms0 = r[CMS] * r[RHO] * r[GRAV] * area
+        drag_b = r[CD] * r[RHO] * area
+        v0 = r[V0]
+        k_max = 0.0
+        c_max = 0.0
+        hz = 1e-4 * z_top[i] + 1e-9
+        for iz in range(EFFECT_GRID_Z):
+            z = z_top[i] * (iz + 0.5) / EFFECT_GRID_Z
+            for iv in range(EFFECT_GRID_V):
+                if iv < 3:
+                    v = FRICTION_BAND_MPS * (iv + 1) / 4.0
+                else:
+                    v = 2.0 * FRICTION_BAND_MPS * (v0 / (2.0 * FRICTION_BAND_MPS)) ** (
+                        (iv - 3) / (EFFECT_GRID_V - 4.0))
+                hv = 0.05 * v
+                if HAS_EXTRA_FORCE:
+                    dz = (extra_force(z + hz, v, z + hz, row, theta)
+                          - extra_force(z - hz, v, z - hz, row, theta)) / (2.0 * hz)
+                    dv = (extra_force(z, v + hv, z, row, theta)
+                          - extra_force(z, v - hv, z, row, theta)) / (2.0 * hv)
+                    k_max = max(k_max, abs(dz))
+                    c_max = max(c_max, abs(dv))
+                if DRAG_VARIES:
+                    d_hi = drag_factor(z, v + hv, row, theta) * (v + hv) * (v + hv)
+                    d_lo = drag_factor(z, v - hv, row, theta) * (v - hv) * (v - hv)
+                    c_max = max(c_max, drag_b * abs(d_hi - d_lo) / (2.0 * hv))
+                if BEARING_VARIES:
+                    b_hi = bearing_factor(z, v + hv, row, theta)
+                    b_lo = bearing_factor(z, v - hv, row, theta)
+                    c_max = max(c_max, f_ms0 * z * abs(b_hi - b_lo) / (2.0 * hv))
+        out[i, 0] = k_max
+        out[i, 1] = c_max

@@ -26,14 +26,9 @@ class StepSizeError(InputError):
     """The step is too large for a term of the model to be integrated stably."""
 
 
-def stiffness_rates(rows: np.ndarray) -> dict[str, np.ndarray]:
-    """Per row, ``rate * dt`` for each stiff term, and the bound it must stay under.
-
-    Returns ``{term: (rate [1/s], bound [-])}``.  The friction band's rate grows with the
-    embedded length, so it is evaluated at an upper bound of the depth: with the bearing
-    loading along ``k_ser z`` and every other force dissipative, energy gives
-    ``k_ser z^2 / 2 <= KE0 + M g z``.
-    """
+def _bodies(rows: np.ndarray):
+    """``(rigid, radius, face, m_prim, m_body, m_red, m_tot)`` of each row, a rock on the
+    nose included (see kernel.rock_collision)."""
     rigid = rows[:, HAS_LL] == 0.0
     # A rock at least as wide as the body rides on the nose (see kernel.rock_collision).
     r = 0.5 * rows[:, DIAM]
@@ -45,16 +40,52 @@ def stiffness_rates(rows: np.ndarray) -> dict[str, np.ndarray]:
     m_tot = m_prim + m_pl
     m_body = np.where(rigid, m_tot, m_prim)
     m_red = m_prim * m_pl / m_tot
-    area = np.pi * r * r
+    return rigid, r, face, m_prim, m_body, m_red, m_tot
+
+
+def depth_bound(rows: np.ndarray) -> np.ndarray:
+    """An upper bound of the depth each row can reach [m], from its energy.
+
+    With the bearing loading along ``k_ser z`` and every other force dissipative,
+    ``k_ser z^2 / 2 <= KE0 + M g z``; with no bearing (zero gravity) 100 body lengths.
+    """
+    _, r, face, _, _, _, m_tot = _bodies(rows)
     g = rows[:, GRAV]
-    f_ms = face * rows[:, CMS] * rows[:, RHO] * g * area
+    f_ms = face * rows[:, CMS] * rows[:, RHO] * g * np.pi * r * r
     k_s = 2.0 * rows[:, E_SOIL] * r / (1.0 - rows[:, NU])
     with np.errstate(divide="ignore", invalid="ignore"):
         k_ser = np.where(f_ms > 0, f_ms * k_s / (f_ms + k_s), 0.0)
         ke0 = 0.5 * m_tot * rows[:, V0] ** 2
         mg = m_tot * g
-        z_bound = np.where(k_ser > 0, (mg + np.sqrt(mg * mg + 2.0 * k_ser * ke0)) / k_ser,
-                           100.0 * rows[:, L_BODY])
+        return np.where(k_ser > 0, (mg + np.sqrt(mg * mg + 2.0 * k_ser * ke0)) / k_ser,
+                        100.0 * rows[:, L_BODY])
+
+
+def effect_terms(rows: np.ndarray, stiffness_Npm: np.ndarray, damping_Nspm: np.ndarray,
+                 label: str = "effects") -> dict[str, tuple[np.ndarray, float]]:
+    """The switched-on effects as two more stiff terms: a spring of ``stiffness_Npm``
+    (largest ``|dF/dz|``) and a damper of ``damping_Nspm`` (largest ``|dF/dv|``) on the
+    primary, as :func:`stiffness_rates` returns them.  The kernel measures both
+    (``effect_rates`` of a model variant's kernel)."""
+    _, _, _, _, m_body, _, _ = _bodies(rows)
+    return {f"force of the {label}: stiffness dF/dz": (np.sqrt(stiffness_Npm / m_body),
+                                                        OSCILLATOR_BOUND),
+            f"force of the {label}: damping dF/dv": (damping_Nspm / m_body, DAMPER_BOUND)}
+
+
+def stiffness_rates(rows: np.ndarray, extra: dict | None = None) -> dict[str, np.ndarray]:
+    """Per row, ``rate * dt`` for each stiff term, and the bound it must stay under.
+
+    Returns ``{term: (rate [1/s], bound [-])}``.  The friction band's rate grows with the
+    embedded length, so it is evaluated at an upper bound of the depth
+    (:func:`depth_bound`).  ``extra`` adds terms of the same form: those of the
+    switched-on effects (:func:`effect_terms`).
+    """
+    rigid, r, face, m_prim, m_body, m_red, m_tot = _bodies(rows)
+    area = np.pi * r * r
+    g = rows[:, GRAV]
+    k_s = 2.0 * rows[:, E_SOIL] * r / (1.0 - rows[:, NU])
+    z_bound = depth_bound(rows)
     L = rows[:, L_BODY]
     embedded = np.where(z_bound <= L, 0.5 * z_bound**2, L * (z_bound - 0.5 * L))
     fric_c = rows[:, MU] * rows[:, K0] * rows[:, RHO] * g * np.pi * rows[:, DIAM]
@@ -69,30 +100,42 @@ def stiffness_rates(rows: np.ndarray) -> dict[str, np.ndarray]:
             fric_c * embedded / (FRICTION_BAND_MPS * m_body), DAMPER_BOUND),
         "dispersion drag": (2.0 * face * rows[:, CD] * rows[:, RHO] * area * rows[:, V0] / m_body,
                             DAMPER_BOUND),
+        **(extra or {}),
     }
 
 
-def max_stable_dt(rows: np.ndarray) -> np.ndarray:
+def max_stable_dt(rows: np.ndarray, extra: dict | None = None) -> np.ndarray:
     """The largest step each row can take stably [s] (before the safety factor)."""
     limit = np.full(len(rows), np.inf)
-    for rate, bound in stiffness_rates(rows).values():
+    for rate, bound in stiffness_rates(rows, extra).values():
         with np.errstate(divide="ignore"):
             limit = np.minimum(limit, np.where(rate > 0, bound / rate, np.inf))
     return limit
 
 
-def check_step(rows: np.ndarray, labels=None) -> None:
-    """Raise :class:`StepSizeError` if any row's ``dt_s`` exceeds a term's stability limit."""
+def check_step(rows: np.ndarray, labels=None, extra: dict | None = None) -> None:
+    """Raise :class:`StepSizeError` if any row's ``dt_s`` exceeds a term's stability limit.
+
+    Every term that is violated is named, each with its worst row, how many rows it
+    affects and the step that would be stable for all of them; ``extra`` adds the
+    switched-on effects' terms (:func:`effect_terms`).
+    """
     dt = rows[:, DT]
-    for term, (rate, bound) in stiffness_rates(rows).items():
+    problems = []
+    smallest = np.inf
+    for term, (rate, bound) in stiffness_rates(rows, extra).items():
         bad = np.nonzero(rate * dt > bound)[0]
         if len(bad):
             i = int(bad[np.argmax((rate * dt)[bad])])
             which = f"impact {labels[i]!r}" if labels is not None else f"impact row {i}"
             suggested = SAFETY * bound / rate[i]
-            raise StepSizeError(
-                f"dt = {dt[i]:.3g} s is too large for the {term} of {which}: "
-                f"rate {rate[i]:.3g} 1/s times dt is {rate[i] * dt[i]:.3g}, above the RK23 "
-                f"stability bound {bound:.3g}. Use dt <= {suggested:.2g} s "
-                f"(--set solver.dt_s={suggested:.2g})"
-                + (f"; {len(bad)} rows are affected" if len(bad) > 1 else ""))
+            smallest = min(smallest, suggested)
+            problems.append(
+                f"the {term}: rate {rate[i]:.3g} 1/s times dt = {dt[i]:.3g} s is "
+                f"{rate[i] * dt[i]:.3g} for {which}, above the RK23 stability bound "
+                f"{bound:.3g}" + (f" ({len(bad)} rows are affected)" if len(bad) > 1 else ""))
+    if problems:
+        head = ("dt is too large for " + problems[0] if len(problems) == 1 else
+                f"dt is too large for {len(problems)} terms of the model:\n  - "
+                + "\n  - ".join(problems))
+        raise StepSizeError(f"{head}\nUse dt <= {smallest:.2g} s (--set solver.dt_s={smallest:.2g})")

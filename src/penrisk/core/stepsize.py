@@ -81,10 +81,11 @@ def estimated_depth_error(rows: np.ndarray, dt) -> np.ndarray:
     return K_EVENT * event_acceleration(rows) * np.asarray(dt, dtype=float) ** 2
 
 
-def largest_stable_dt(rows: np.ndarray) -> np.ndarray:
+def largest_stable_dt(rows: np.ndarray, extra: dict | None = None) -> np.ndarray:
     """The largest step admitted on stability grounds [s]: ``SAFETY`` times the limit, and
-    the limiter's hard-stop spring resolved (``omega dt <= OSC_RESOLUTION``)."""
-    limit = SAFETY * max_stable_dt(rows)
+    the limiter's hard-stop spring resolved (``omega dt <= OSC_RESOLUTION``).  ``extra``:
+    the switched-on effects' stiff terms (``Model.stability_terms``)."""
+    limit = SAFETY * max_stable_dt(rows, extra)
     rigid = rows[:, HAS_LL] == 0.0
     m_red = rows[:, M_PRIM] * rows[:, M_PL] / (rows[:, M_PRIM] + rows[:, M_PL])
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -93,7 +94,7 @@ def largest_stable_dt(rows: np.ndarray) -> np.ndarray:
     return np.minimum(limit, osc)
 
 
-def choose_dt(rows: np.ndarray, depth_tol_m: float = 1e-6) -> np.ndarray:
+def choose_dt(rows: np.ndarray, depth_tol_m: float = 1e-6, extra: dict | None = None) -> np.ndarray:
     """The step per impact row [s]: the largest ``1e-5 * 2**k`` that is stable with margin
     and whose estimated depth error is at most ``depth_tol_m``.
 
@@ -102,6 +103,7 @@ def choose_dt(rows: np.ndarray, depth_tol_m: float = 1e-6) -> np.ndarray:
     rows : kernel input rows ``(n, N_INPUTS + n_theta)`` (:func:`penrisk.simulate.rows_from_table`);
         their own ``dt_s`` column is ignored
     depth_tol_m : the depth accuracy wanted [m], > 0
+    extra : the stiff terms of the switched-on effects (``Model.stability_terms(rows)``)
 
     Returns
     -------
@@ -117,7 +119,7 @@ def choose_dt(rows: np.ndarray, depth_tol_m: float = 1e-6) -> np.ndarray:
         raise ValueError(f"depth_tol_m = {depth_tol_m!r} must be a positive number [m]")
     if len(rows) == 0:
         return np.empty(0)
-    cap = largest_stable_dt(rows)
+    cap = largest_stable_dt(rows, extra)
     a_ev = event_acceleration(rows)
     with np.errstate(divide="ignore"):
         acc = np.where(a_ev > 0, np.sqrt(depth_tol_m / (K_EVENT * a_ev)), np.inf)

@@ -152,6 +152,25 @@ class Model:
     def name(self) -> str:
         return "+".join(e.name for e in self.effects) or "baseline"
 
+    def stability_terms(self, rows) -> dict:
+        """The stiff terms the switched-on effects add, per kernel row, for the step check
+        (:func:`penrisk.core.stability.check_step` and ``max_stable_dt``'s ``extra``).
+
+        The effects' force derivatives are measured by the variant's own kernel
+        (``effect_rates``: central differences over the depths and speeds each row can
+        reach), so a user effect is checked like a shipped one; the baseline adds none.
+        """
+        if not self.effects or len(rows) == 0:
+            return {}
+        import numpy as np
+
+        from penrisk.core.stability import depth_bound, effect_terms
+
+        rows = np.ascontiguousarray(rows, dtype=np.float64)
+        out = np.zeros((len(rows), 2))
+        self.kernel.effect_rates(rows, depth_bound(rows), out)
+        return effect_terms(rows, out[:, 0], out[:, 1], label=f"effects {self.name}")
+
     @property
     def param_names(self) -> list[str]:
         return [n for e in self.effects for n in e.param_names]
