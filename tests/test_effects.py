@@ -174,3 +174,17 @@ def test_the_step_check_names_every_term_it_refuses():
     assert "terms of the model" in text
     for term in ("soil elastic stiffness", "load limiter stiffness", "shaft friction"):
         assert term in text
+
+
+def test_a_user_effect_that_does_not_compile_is_pointed_to_by_line(tmp_path):
+    path = tmp_path / "bad.py"
+    path.write_text("import os\nimport penrisk\n\n\n"
+                    "@penrisk.effect(name='bad_listdir', params={'a': (1.0, 0.0, 2.0)})\n"
+                    "def bad(z, v, theta):\n"
+                    "    x = theta[0] * z\n"
+                    "    return float(len(os.listdir('.'))) + x\n")
+    with pytest.raises(EffectError) as err:
+        load_effects_file(path)
+    text = str(err.value)
+    assert "line 8: return float(len(os.listdir('.'))) + x" in text
+    assert "listdir" in text and "Failed in nopython" not in text and "\x1b[" not in text

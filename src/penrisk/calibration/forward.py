@@ -44,8 +44,10 @@ class ForwardResult:
     Attributes
     ----------
     steps : one :class:`DiagnoseResult` per model tried as base, first the starting model
-    path : per model on the way, ``{"added", "effects", "score_cv", "score", "rmse",
-        "rmse_cv", "values"}``; the first entry is the starting model (``added`` None)
+    path : list of dict
+        per model on the way,
+        ``{"added", "effects", "score_cv", "score", "rmse", "rmse_cv", "values"}``; the
+        first entry is the starting model (``added`` None)
     verdict : the story in one paragraph
     runtime_s : wall time [s]
     """

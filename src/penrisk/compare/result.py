@@ -93,7 +93,7 @@ class CompareResult:
                 for q in self.rmse if q in QUANTITIES}
 
     def beyond_sigma(self, i: int) -> list[str]:
-        """Quantities of test ``i`` whose |residual| exceeds ``SIGMA_LIMIT`` sigmas (none for
+        """Quantities of test ``i`` whose absolute residual exceeds ``SIGMA_LIMIT`` sigmas (none for
         a test whose prediction is not valid)."""
         out: list[str] = []
         if not bool(self.dataset["in_rmse"].values[i]):

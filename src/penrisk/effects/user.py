@@ -1,4 +1,4 @@
-"""User-defined effects: ``@penrisk.effect`` in a file of the user's own.
+"""User-defined effects: ``@penrisk.effect`` in a file of the user's own::
 
     @penrisk.effect(name="duricrust", params={"F0": (500.0, 0.0, 5e4), "h": (0.05, 0.005, 0.5)})
     def duricrust(z, v, theta):
@@ -137,6 +137,29 @@ def _import_file(path: Path):
     return module
 
 
+def numba_error_summary(exc: BaseException, path: Path) -> str:
+    """numba's complaint in a line or two: what it could not type, and where in the user's
+    file (``path``, line N: the source line), without its pipeline stages and colours."""
+    import re
+
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))
+    lines = [ln.rstrip() for ln in text.splitlines()]
+    what = next((ln.strip() for ln in lines if ln.strip() and not ln.startswith(
+        ("Failed in", "During:", "File ")) and "<source elided>" not in ln), "")
+    where = ""
+    for k, ln in enumerate(lines):
+        m = re.match(r'\s*File "(.*)", line (\d+)', ln)
+        if m:
+            line_no = int(m.group(2))
+            try:
+                code = Path(path).read_text().splitlines()[line_no - 1].strip()
+            except (OSError, IndexError):
+                code = ""
+            where = f" at {path}, line {line_no}" + (f": {code}" if code else "")
+            break
+    return f"numba said: {what or lines[0]}{where}"
+
+
 def _check_compiles(e: Effect, path: Path) -> None:
     """Compile the effect alone and call it once, so errors name the user's function."""
 
@@ -147,7 +170,7 @@ def _check_compiles(e: Effect, path: Path) -> None:
         raise EffectError(
             f"effect {e.name!r} in {path} does not compile with numba: it must be a plain "
             f"function of floats (z, v) and a tuple of floats theta, using math/numpy only, "
-            f"and return a float. numba said: {str(exc).splitlines()[0]}") from exc
+            f"and return a float. {numba_error_summary(exc, path)}") from exc
     if not isinstance(value, float) or not math.isfinite(value):
         raise EffectError(f"effect {e.name!r} in {path} returned {value!r} at z=0.1 m, v=1 m/s "
                           "with its initial parameters: it must return a finite force [N]")
