@@ -23,7 +23,7 @@ from penrisk.parameters import Impact, ParameterError
 from penrisk.rows import impact_row, rows_from_table
 
 __all__ = ["simulate", "simulate_batch", "run_rows", "ImpactResult", "impact_row",
-           "rows_from_table"]
+           "rows_from_table", "ModelRangeWarning", "warn_out_of_range"]
 
 _BOOL_OUTPUTS = ("bottomed", "timed_out", "diverged")
 # kernel output -> (result name, factor): the kernel keeps SI, results use the schema's names
@@ -31,6 +31,53 @@ _RESULT_OF_KERNEL = {k: (q, f) for q, (k, f) in KERNEL_SCALE.items()}
 RESULTS = tuple(_RESULT_OF_KERNEL.get(k, (k, 1.0))[0] for k in OUTPUTS)
 """The names of one impact's results (:data:`penrisk.core.quantities.IMPACT_RESULTS`), in
 the kernel's output order."""
+
+
+V0_MODEL_MAX_MPS = 150.0
+"""Above this impact speed [m/s] penrisk warns: the model's coefficients come from drop
+tests at 3-10 m/s and a Mars design at 40-60 m/s, and Young's equations, its cross-check,
+are fitted up to about 60 m/s (200 ft/s) in soil; far beyond, the soil ahead of the nose
+behaves more like a fluid and the semi-empirical bearing law is an extrapolation."""
+
+
+class ModelRangeWarning(UserWarning):
+    """An impact lies outside the range the model was built for; its numbers are an
+    extrapolation (see :func:`warn_out_of_range`)."""
+
+
+def warn_out_of_range(rows: np.ndarray, outputs: Mapping[str, np.ndarray] | None = None,
+                      labels=None) -> list[str]:
+    """Warn (:class:`ModelRangeWarning`) about impacts the model was not built for, and
+    return the messages: an impact speed above :data:`V0_MODEL_MAX_MPS`, and a probe that
+    ends buried (deeper than its body length: the soil closing over the tail, and shaft
+    friction beyond the body, are not modelled).  Without ``outputs`` (before the run, so
+    the warning comes before a long run or a refused step) only the speed is checked; with
+    them, only the depth."""
+    import warnings
+
+    from penrisk.core.layout import L_BODY, V0
+
+    def where(mask):
+        i = int(np.flatnonzero(mask)[0])
+        first = f"impact {labels[i]!r}" if labels is not None else f"impact row {i}"
+        return first + (f" and {int(mask.sum()) - 1} more" if mask.sum() > 1 else "")
+
+    messages = []
+    fast = rows[:, V0] > V0_MODEL_MAX_MPS
+    if outputs is None and fast.any():
+        messages.append(f"{where(fast)}: v0 = {rows[fast, V0].max():g} m/s is beyond the "
+                        f"{V0_MODEL_MAX_MPS:g} m/s the model was built for; depth and peaks "
+                        "are an extrapolation of the semi-empirical soil law")
+    buried = (np.asarray(outputs["depth_m"]) > rows[:, L_BODY] if outputs is not None
+              else np.zeros(len(rows), dtype=bool))
+    if buried.any():
+        deepest = float(np.max(np.asarray(outputs["depth_m"])[buried]))
+        messages.append(f"{where(buried)}: the probe ends buried ({deepest:.3g} m deep, "
+                        "deeper than its body length); the model does not follow the soil "
+                        "closing over the tail, so the depth is an extrapolation")
+    for m in messages:
+        warnings.warn(m, ModelRangeWarning, stacklevel=3)
+    return messages
 
 
 @dataclass
@@ -126,8 +173,10 @@ def simulate(impact: Impact, *, model: Model = BASELINE, theta: Sequence[float] 
              trace: bool = True, trace_stride: int = 1) -> ImpactResult:
     """Simulate one impact; with ``trace``, keep its time series as ``result.trace``."""
     row = impact_row(impact, model, theta)[None, :]
+    warn_out_of_range(row)
     outputs, traces = run_rows(row, model=model, t_max_s=impact.solver.t_max_s,
                                trace_rows=[0] if trace else [], trace_stride=trace_stride)
+    warn_out_of_range(row, outputs)
     values = {k: (v[0].item()) for k, v in outputs.items()}
     result = ImpactResult(**values, trace=traces[0] if trace else None)
     if result.trace is not None:
@@ -178,7 +227,9 @@ def simulate_batch(table: Mapping[str, object] | Sequence[Impact], *, base: Impa
             t_max_s = table[0].solver.t_max_s
     if t_max_s is None:
         t_max_s = base.solver.t_max_s if base is not None else 2.0
+    warn_out_of_range(rows)
     outputs, _ = run_rows(rows, model=model, t_max_s=t_max_s, parallel=parallel)
+    warn_out_of_range(rows, outputs)
     names = list(INPUTS) + model.param_names
     coords = {}
     for k in given:
