@@ -312,6 +312,13 @@ def test_sensitivity_ranks_speed_first_and_dummies_near_zero(make_cfg):
     assert d["indices"]["success"]["impact.v0_mps"]["total"] is None
     lo, hi = d["indices"]["depth_m"]["impact.v0_mps"]["total_ci95"]
     assert lo <= res.index("depth_m", "impact.v0_mps") <= hi
+    # the same in xarray, coordinates kept
+    ds = res.to_dataset()
+    assert list(ds["input"].values) == res.input_names
+    assert float(ds["total"].sel(output="depth_m", input="impact.v0_mps")) == \
+        res.index("depth_m", "impact.v0_mps")
+    assert float(ds["total_low"].sel(output="depth_m", input="impact.v0_mps")) == lo
+    assert ds["total"].sel(output="success").isnull().all()  # undefined: success is constant
 
 
 def test_sensitivity_inputs_of_a_mixed_rocky_terrain(make_cfg):

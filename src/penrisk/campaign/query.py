@@ -261,8 +261,53 @@ def _cell(col: dict, rows: np.ndarray, ds, crit: dict, sampler: str, method: str
     return out
 
 
+class QueryResult(dict):
+    """The answer of :func:`query`: a JSON-ready dict, and :meth:`to_dataset` for a notebook."""
+
+    def to_dataset(self):
+        """The answer on dimensions ``terrain`` x ``design`` as an :class:`xarray.Dataset`:
+        ``p_success`` with its interval (``p_success_low``, ``p_success_high``), the
+        probability of each failure mode (``p_<mode>``), the depth percentiles
+        (``depth_m_p1`` ... ``depth_m_p99``, [m]) and the payload peak's (``payload_peak_g_*``,
+        in g0), and ``n`` samples; cells not asked for are NaN."""
+        import xarray as xr
+
+        from penrisk.core.quantities import attrs as quantity_attrs
+
+        terrains = list(dict.fromkeys(c["terrain"] for c in self["cells"]))
+        designs = sorted({c["design"] for c in self["cells"]})
+        shape = (len(terrains), len(designs))
+        data: dict[str, tuple] = {}
+
+        def put(name, cell, value, attrs):
+            if name not in data:
+                data[name] = (("terrain", "design"), np.full(shape, np.nan), attrs)
+            data[name][1][terrains.index(cell["terrain"]), designs.index(cell["design"])] = value
+
+        level = f"{self['confidence_level']:.0%} {self['confidence_interval']}"
+        for c in self["cells"]:
+            put("n", c, c["n"], {"units": "1", "long_name": "samples in the cell"})
+            for key, what in (("p", ""), ("low", "_low"), ("high", "_high")):
+                put(f"p_success{what}", c, c["success"][key], {
+                    "units": "1", "long_name": "probability of landing success"
+                    + ("" if key == "p" else f" ({key} end of the {level} interval)")})
+            for mode, prob in c["failure_modes"].items():
+                put(f"p_{mode}", c, prob["p"], {"units": "1",
+                                                "long_name": f"probability of failure mode {mode}"})
+            for q in ("depth_m", "payload_peak_g"):
+                for k, v in c[q].items():
+                    if k.startswith("p") or k in ("min", "max", "mean"):
+                        put(f"{q}_{k}", c, v, {**quantity_attrs(q),
+                                               "cell_methods": f"sample: {k}"})
+        coords = {"terrain": ("terrain", np.array(terrains, dtype=str)),
+                  "design": ("design", np.array(designs, dtype=np.int64))}
+        attrs = {k: self[k] for k in ("campaign", "samples", "sampler", "confidence_interval",
+                                      "confidence_level") if k in self}
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
 def query(ds_or_path, terrain: str | None = None, design: int | None = None,
-          method: str = "wilson") -> dict:
+          method: str = "wilson") -> QueryResult:
     """Answer the campaign's questions for the selected terrain(s) and design(s).
 
     Parameters
@@ -273,15 +318,16 @@ def query(ds_or_path, terrain: str | None = None, design: int | None = None,
     method : ``"wilson"`` or ``"clopper-pearson"`` for random and Latin-hypercube
         sampling (the Sobol sampler always uses its replicates)
 
-    Returns a JSON-ready dict: campaign metadata, ``cells`` (one per terrain x design,
-    terrains outermost) and, when the result has several designs and ``design`` is None,
-    ``best_design`` per terrain (the design with the highest success probability).
+    Returns a :class:`QueryResult`, a JSON-ready dict: campaign metadata, ``cells`` (one
+    per terrain x design, terrains outermost) and, when the result has several designs and
+    ``design`` is None, ``best_design`` per terrain (the design with the highest success
+    probability); ``.to_dataset()`` gives the same on ``terrain`` x ``design`` in xarray.
     """
     if method not in INTERVAL_METHODS:
         raise QueryError(f"interval method {method!r}{did_you_mean(method, INTERVAL_METHODS)}; "
                          f"one of {', '.join(INTERVAL_METHODS)}")
     with result_dataset(ds_or_path) as ds:
-        return _query(ds, terrain, design, method)
+        return QueryResult(_query(ds, terrain, design, method))
 
 
 def _query(ds, terrain, design, method) -> dict:

@@ -114,6 +114,37 @@ class SensitivityResult:
         j, i = self.outputs.index(output), self.input_names.index(name)
         return float((self.total_order if which == "total" else self.first_order)[j, i])
 
+    def to_dataset(self):
+        """The indices as an :class:`xarray.Dataset` on ``output`` x ``input``: ``first_order``
+        and ``total`` (NaN for an output that did not vary), their 95 % bounds where
+        bootstrapped (``*_low``, ``*_high``), and each output's ``mean`` and ``std``."""
+        import xarray as xr
+
+        const = np.array([self.constant(j) for j in range(len(self.outputs))])
+        mask = np.where(const[:, None], np.nan, 1.0)
+        dims = ("output", "input")
+        data = {"first_order": (dims, self.first_order * mask,
+                                {"units": "1", "long_name": "first-order Sobol index"}),
+                "total": (dims, self.total_order * mask,
+                          {"units": "1", "long_name": "total Sobol index"})}
+        if self.first_ci is not None:
+            for name, ci in (("first_order", self.first_ci), ("total", self.total_ci)):
+                for k, end in ((0, "low"), (1, "high")):
+                    data[f"{name}_{end}"] = (dims, ci[:, :, k] * mask, {
+                        "units": "1", "long_name": f"{end} end of the 95 % interval of the "
+                                                   f"{name.replace('_', '-')} index"})
+        data["output_mean"] = ("output", np.asarray(self.output_mean, dtype=float),
+                               {"long_name": "mean of the output over the samples"})
+        data["output_std"] = ("output", np.asarray(self.output_std, dtype=float),
+                              {"long_name": "standard deviation of the output"})
+        coords = {"output": ("output", np.array(self.outputs, dtype=str)),
+                  "input": ("input", np.array(self.input_names, dtype=str),
+                            {"long_name": "uncertain input"})}
+        return xr.Dataset(data, coords=coords, attrs={
+            "config": self.config, "terrain": self.terrain, "n": self.n,
+            "evaluations": self.evaluations, "seed": self.seed,
+            "method": "scipy.stats.sobol_indices (Saltelli 2010)"})
+
     def to_dict(self) -> dict:
         indices = {}
         for j, out in enumerate(self.outputs):
