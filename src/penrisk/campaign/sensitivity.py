@@ -339,10 +339,9 @@ def sobol_sensitivity(cfg: CampaignConfig, terrain: str | None = None, n: int = 
     total = n * (len(inputs) + 2)
     seed = cfg.seed if seed is None else int(seed)
 
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=total, unit="impact", desc=f"sensitivity {name}", dynamic_ncols=True)
+    from penrisk.io.progress import compile_notice, progress_bar
+    compile_notice(cell.model, enabled=progress)
+    bar = progress_bar(total, f"sensitivity {name}", enabled=progress)
     non_finite: dict[str, int] = {}
     evals: list[np.ndarray] = []
 

@@ -214,6 +214,13 @@ class Model:
             Model._kernels[key] = self._build(key)
         return Model._kernels[key]
 
+    def is_cached(self) -> bool:
+        """Whether numba's disk cache already holds this variant's compiled kernel (so
+        the first call loads machine code instead of compiling for tens of seconds)."""
+        modname = f"penrisk_variant_{self._key()}"
+        pycache = cache_dir() / "__pycache__"
+        return any(pycache.glob(f"{modname}.run_batch-*.nbi"))
+
     def _key(self) -> str:
         h = hashlib.sha256()
         for path in _core_sources():
