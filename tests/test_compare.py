@@ -57,7 +57,7 @@ def synthetic(tmp_path_factory):
         tid = row["test_id"]
         r = penrisk.simulate(impact, trace=tid in SERIES_TESTS)
         row.update(depth_m=r.depth_m, payload_peak_g=r.payload_peak_g,
-                   nose_peak_g=r.nose_peak_g, crush_mm=r.crush_m * 1e3)
+                   nose_peak_g=r.nose_peak_g, crush_mm=r.crush_mm)
         if r.trace is not None:
             tr = r.trace.isel(time=slice(None, None, EVERY))
             series[tid] = {"t_s": tr["time"].values, "payload_g": tr["payload_g"].values,
@@ -105,7 +105,9 @@ def test_predict_campaign_dataset(synthetic):
               "predicted_crush_mm", "bottomed", "timed_out", "diverged",
               "predicted_series_payload_g", "predicted_series_nose_g",
               "predicted_series_depth_m"):
-        assert v in pred and "units" in pred[v].attrs and "long_name" in pred[v].attrs, v
+        a = pred[v].attrs
+        # a CF flag carries flag_values instead of units
+        assert v in pred and ("units" in a or "flag_values" in a) and "long_name" in a, v
     assert pred["predicted_series_payload_g"].dims == ("test", "time")
     # no series measured for T01: its predicted series is all NaN
     assert np.isnan(pred["predicted_series_payload_g"].sel(test_id="T01")).all()
@@ -189,8 +191,9 @@ def test_paper_table5(tmp_path, monkeypatch):
 
 
 def test_plot_with_series(synthetic, tmp_path):
-    out = plot_compare(compare_drop_tests(synthetic), tmp_path / "s.png")
-    assert out.read_bytes()[:4] == b"\x89PNG"
+    fig = plot_compare(compare_drop_tests(synthetic), tmp_path / "s.png")
+    assert len(fig.axes) > 4  # the four panels and the time series'
+    assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
     assert [p.name for p in tmp_path.iterdir()] == ["s.png"]
 
 

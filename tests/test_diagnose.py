@@ -84,8 +84,9 @@ def test_hidden_library_effect_is_found(hidden):
 
 
 def test_plot_diagnosis(hidden, tmp_path):
-    out = plot_diagnosis(hidden[1], tmp_path / "d.png")
-    assert out.read_bytes()[:4] == b"\x89PNG"
+    fig = plot_diagnosis(hidden[1], tmp_path / "d.png")
+    assert len(fig.axes) >= 9
+    assert (tmp_path / "d.png").read_bytes()[:4] == b"\x89PNG"
     assert [p.name for p in tmp_path.iterdir()] == ["d.png"]
 
 

@@ -98,6 +98,12 @@ def test_query_numbers_equal_numpy(ds):
         assert cell["payload_peak_g"]["p99"] == pytest.approx(np.percentile(gv, 99))
         assert cell["payload_peak_g"]["max"] == pytest.approx(gv.max())
         assert cell["crush_mm"]["p95"] == pytest.approx(np.nanpercentile(ds["crush_mm"].values[m], 95))
+        # the same answer in xarray, on terrain x design, with its units
+        qd = answer.to_dataset()
+        at = {"terrain": names[t], "design": 0}
+        assert float(qd["p_success"].sel(at)) == cell["success"]["p"]
+        assert float(qd["depth_m_p99"].sel(at)) == cell["depth_m"]["p99"]
+        assert qd["depth_m_p99"].attrs["units"] == "m" and int(qd["n"].sel(at)) == n
         # failure modes: one count per code, and with the successes they are every sample
         counts = np.bincount(fm, minlength=len(MODES))
         assert {k: v["n"] for k, v in cell["failure_modes"].items()} == \
@@ -251,7 +257,7 @@ def test_cli_query(result, sweep, tmp_path, capsys, monkeypatch):
 
 PNG = b"\x89PNG\r\n\x1a\n"
 FIGURES = ["depth_distributions.png", "failure_modes.png", "peak_g_vs_depth.png",
-           "success_vs_rock_abundance.png"]
+           "success_convergence.png", "success_vs_rock_abundance.png"]
 
 
 def test_report(result, tmp_path, capsys, monkeypatch):
@@ -285,14 +291,21 @@ def test_report_design_sweep(sweep, tmp_path):
 
 # ------------------------------------------------------------------------------ notebook
 
-def test_notebook_executes(result, monkeypatch):
+def test_notebook_executes(tmp_path):
+    """The notebook as committed runs top to bottom, in a copy of notebooks/: its campaign
+    and its results/ go there, nothing into the tree."""
+    import shutil
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")
-    monkeypatch.setenv("PENRISK_NOTEBOOK_RESULT", str(result))
-    nb = nbformat.read(ROOT / "notebooks" / "depth_distributions.ipynb", as_version=4)
+    work = tmp_path / "notebooks"
+    work.mkdir()
+    shutil.copy(ROOT / "notebooks" / "depth_distributions.ipynb", work)
+    nb = nbformat.read(work / "depth_distributions.ipynb", as_version=4)
     nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
-                            resources={"metadata": {"path": str(ROOT / "notebooks")}}).execute()
+                            resources={"metadata": {"path": str(work)}}).execute()
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
-    assert str(result) in text and "viking_like" in text and "P(success)" in text
+    assert "results/mml_mars_reference.nc" in text and "viking_like" in text
+    assert "P(success)" in text
     assert any("image/png" in o.get("data", {}) for o in outputs)  # the inline figure
+    assert sorted(p.name for p in (work / "results").iterdir()) == ["mml_mars_reference.nc"]

@@ -172,8 +172,8 @@ def test_diagnose_json_and_plot(crust, tmp_path):
     assert len(c["measured"]["depth_m"]) == len(c["measured"]["force_N"]) > 10
     assert len(c["predicted"]["depth_m"]) == len(c["predicted"]["force_N"]) > 10
     assert "residual force profile" in d.table()
-    out = plot_diagnosis(d, tmp_path / "d.png")
-    assert out.read_bytes()[:4] == b"\x89PNG"
+    plot_diagnosis(d, tmp_path / "d.png")
+    assert (tmp_path / "d.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_lens_is_located_at_its_depth(effects, tmp_path):
@@ -237,7 +237,8 @@ def test_without_traces_the_profile_says_what_summary_values_cannot_tell(effects
     assert "cannot be located in depth" in d.verdict
     assert "summary values" in d.verdict
     assert "not available" in d.table()
-    assert plot_diagnosis(d, tmp_path / "d.png").read_bytes()[:4] == b"\x89PNG"
+    plot_diagnosis(d, tmp_path / "d.png")
+    assert (tmp_path / "d.png").read_bytes()[:4] == b"\x89PNG"
     # depth traces only, no accelerometers: no measured force either
     camp = synthetic_campaign(tmp_path / "depth_only", n_tests=4, seed=1,
                               series_signals=("depth_m",), series_dt_s=SERIES_DT_S)

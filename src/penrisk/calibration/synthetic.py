@@ -193,8 +193,12 @@ def synthetic_campaign(path, effect=None, theta: Sequence[float] | None = None, 
                 raise InputError(f"measure: {q!r} is not one of {', '.join(values)}")
             row[q], row[f"{q}_sigma"] = values[q]
     series_tables = {}
-    from penrisk.core.layout import OUTPUTS, TRACE
-    out_rows = np.column_stack([np.asarray(out[name], dtype=np.float64) for name in OUTPUTS])
+    from penrisk.core.layout import TRACE
+    from penrisk.core.quantities import KERNEL_SCALE
+    from penrisk.simulate import RESULTS
+    # the kernel's own output rows (SI: the crush back in metres)
+    out_rows = np.column_stack([np.asarray(out[name], dtype=np.float64)
+                                / KERNEL_SCALE.get(name, (name, 1.0))[1] for name in RESULTS])
     for k, i in enumerate(traced):
         tr = traces[k]
         rec = np.column_stack([tr["time"].values] + [tr[name].values for name, _, _ in TRACE[1:]])

@@ -1,10 +1,13 @@
 """Pictures of a campaign result: depth distributions, peak g against depth, success
-against rock abundance, failure modes; and :func:`write_report`, which draws them all.
+against rock abundance, failure modes, the convergence of P(success) with the sample
+count; :func:`plot_risk_shift` for two results; and :func:`write_report`, which draws them
+all into a directory.
 
 Every function takes a result (a path, or a dataset from
-:func:`penrisk.campaign.query.open_result`) and an output path, draws on matplotlib's Agg
-canvas directly (no pyplot, no global backend change) and writes the PNG atomically.
-Functions that show probabilities take an optional ``summary`` (a
+:func:`penrisk.campaign.query.open_result`), draws on matplotlib's Agg canvas (no pyplot,
+no backend change) and returns the :class:`matplotlib.figure.Figure`; it writes a PNG
+(atomically) only when given a ``path``.  The one-panel plots take ``ax=`` to draw into an
+Axes of the caller's.  Functions that show probabilities take an optional ``summary`` (a
 :func:`penrisk.campaign.query.query` answer) so a report computes it once.
 """
 
@@ -17,6 +20,7 @@ import numpy as np
 
 from penrisk.campaign.query import result_dataset
 from penrisk.io.files import atomic_path
+from penrisk.plotting.figures import new_figure, save_figure, single_axes
 
 FIGURES = {
     "depth_distributions.png":
@@ -31,41 +35,45 @@ FIGURES = {
     "failure_modes.png":
         "Outcome of every terrain (and design) as stacked bars: success and the first failure "
         "cause of the rest, which together sum to 1.",
+    "success_convergence.png":
+        "Running estimate of P(success) over the first n samples of each terrain (and design) "
+        "against n (log axis), with its 95 % interval as a band: where the band has narrowed "
+        "enough, more samples would not change the answer.",
 }
 
 _MODE_COLOURS = {"success": "#2ca02c", "too_shallow": "#8c564b", "too_deep": "#1f77b4",
                  "over_g": "#d62728", "bottomed": "#ff7f0e", "rock_hit": "#7f7f7f",
                  "numerical": "#9467bd"}
 _WINDOW = "#2ca02c"
-_DPI = 110
 _MAX_POINTS = 12000  # per panel of the scatter plot
 
 
 # ------------------------------------------------------------------------------ helpers
 
-def _figure(w, h):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(w, h), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _save(fig, path) -> Path:
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=_DPI)
-    return path
-
-
 def _arrays(ds, names):
     return {n: np.asarray(ds[n].values) for n in names if n in ds.variables}
 
 
-def _title(ds, what: str) -> str:
-    from penrisk.campaign.query import _plain
-    return f"{_plain(ds.attrs.get('campaign', ''))}: {what} ({ds.sizes.get('sample', 0)} samples, " \
-           f"{_plain(ds.attrs.get('sampler', ''))} sampling)"
+def _attr(ds, name: str, default: str = "") -> str:
+    """A dataset attribute as plain text (netCDF may hand back bytes or numpy scalars)."""
+    v = ds.attrs.get(name, default)
+    if isinstance(v, bytes):
+        v = v.decode()
+    return str(v.item() if hasattr(v, "item") and np.ndim(v) == 0 else v)
+
+
+def _flag_meanings(ds, var: str, default: list[str]) -> list[str]:
+    meanings = ds[var].attrs.get("flag_meanings") if var in ds.variables else None
+    if isinstance(meanings, bytes):
+        meanings = meanings.decode()
+    return str(meanings).split() if meanings else list(default)
+
+
+def _title(ds, what: str, wrap: bool = False) -> str:
+    """The campaign, what the figure shows, and the samples; on two lines with ``wrap``
+    (an Axes title, narrower than a figure's)."""
+    return f"{_attr(ds, 'campaign')}: {what}" + ("\n" if wrap else " ") + \
+           f"({ds.sizes.get('sample', 0)} samples, {_attr(ds, 'sampler')} sampling)"
 
 
 def _design_labels(designs) -> list[str]:
@@ -88,9 +96,12 @@ def _grid(n: int, max_cols: int = 2) -> tuple[int, int]:
 
 # ------------------------------------------------------------------------------ figures
 
-def plot_depth_distributions(ds_or_path, path, summary: dict | None = None) -> Path:
+def plot_depth_distributions(ds_or_path, path=None, summary: dict | None = None):
     """One panel per terrain: the density of depth (one step line per design), the success
-    window shaded, p1/p50/p99 marked, and P(success) written in the corner."""
+    window shaded, p1/p50/p99 marked, and P(success) written in the corner.
+
+    Returns the :class:`matplotlib.figure.Figure`; writes a PNG only when ``path`` is given.
+    """
     from penrisk.campaign.query import designs_of, query, success_criteria, terrain_names
 
     with result_dataset(ds_or_path) as ds:
@@ -101,7 +112,7 @@ def plot_depth_distributions(ds_or_path, path, summary: dict | None = None) -> P
         finite = np.isfinite(depth)
         hi = max(float(np.max(depth[finite])) if finite.any() else 1.0, crit["depth_max_m"])
         bins = np.linspace(0.0, hi * 1.03, 81)
-        fig = _figure(9.5, 1.2 + 2.3 * len(names))
+        fig = new_figure(9.5, 1.2 + 2.3 * len(names))
         axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
         cells = {(c["terrain"], c["design"]): c for c in summary["cells"]}
         several = len(designs) > 1
@@ -150,17 +161,21 @@ def plot_depth_distributions(ds_or_path, path, summary: dict | None = None) -> P
         else:
             axes[0].legend(handles, labels, loc="center right", fontsize=8.5)
         fig.suptitle(_title(ds, "depth distributions"), fontsize=11)
-        return _save(fig, path)
+    save_figure(fig, path)
+    return fig
 
 
-def plot_peak_g_vs_depth(ds_or_path, path) -> Path:
+def plot_peak_g_vs_depth(ds_or_path, path=None):
     """Payload peak g against depth per terrain (log g axis where the spread is wide):
     points coloured by soil class (or by design), bottomed samples marked, the success
-    window drawn as a rectangle depth_min..depth_max x 0..payload_max_g."""
+    window drawn as a rectangle depth_min..depth_max x 0..payload_max_g.
+
+    Returns the :class:`matplotlib.figure.Figure`; writes a PNG only when ``path`` is given.
+    """
     from matplotlib.lines import Line2D
     from matplotlib.patches import Rectangle
 
-    from penrisk.campaign.query import _flag_names, designs_of, success_criteria, terrain_names
+    from penrisk.campaign.query import designs_of, success_criteria, terrain_names
 
     with result_dataset(ds_or_path) as ds:
         names, designs, crit = terrain_names(ds), designs_of(ds), success_criteria(ds)
@@ -174,14 +189,14 @@ def plot_peak_g_vs_depth(ds_or_path, path) -> Path:
             group, group_names = a["design"].astype(int), _design_labels(designs)
         else:
             group = a.get("soil_class", np.zeros(depth.size)).astype(int)
-            group_names = _flag_names(ds, "soil_class", ["soil"])
+            group_names = _flag_meanings(ds, "soil_class", ["soil"])
         g_lo = float(np.min(g[finite])) if finite.any() else 1.0
         g_hi = float(np.max(g[finite])) if finite.any() else crit["payload_max_g"]
         log = g_hi / max(g_lo, 1e-9) > 30.0
         ylim = (g_lo / 1.5, g_hi * 1.5) if log else (0.0, max(g_hi, crit["payload_max_g"]) * 1.08)
         d_hi = max(float(np.max(depth[finite])) if finite.any() else 1.0, crit["depth_max_m"])
         rows, cols = _grid(len(names))
-        fig = _figure(6.0 * cols, 1.0 + 3.9 * rows)
+        fig = new_figure(6.0 * cols, 1.0 + 3.9 * rows)
         axes = fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False).ravel()
         rng = np.random.default_rng(0)
         for t, (ax, name) in enumerate(zip(axes, names)):
@@ -235,19 +250,25 @@ def plot_peak_g_vs_depth(ds_or_path, path) -> Path:
         fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 5),
                    fontsize=8.5)
         fig.suptitle(_title(ds, "payload peak g against depth"), fontsize=11)
-        return _save(fig, path)
+    save_figure(fig, path)
+    return fig
 
 
-def plot_success_vs_rock_abundance(ds_or_path, path, summary: dict | None = None) -> Path:
-    """P(success) with its 95 % interval against the terrains' rock abundance, per design."""
+def plot_success_vs_rock_abundance(ds_or_path, path=None, summary: dict | None = None, *,
+                                   ax=None):
+    """P(success) with its 95 % interval against the terrains' rock abundance, per design.
+
+    With ``ax`` (a matplotlib Axes) the plot is drawn there and the title goes on the Axes.
+    Returns the :class:`matplotlib.figure.Figure`; writes a PNG only when ``path`` is given.
+    """
     from penrisk.campaign.query import designs_of, query
 
     with result_dataset(ds_or_path) as ds:
         summary = summary or query(ds)
         designs = designs_of(ds)
         several = len(designs) > 1
-        fig = _figure(8.0, 5.2 if not several else 5.2 + 0.18 * len(designs))
-        ax = fig.subplots()
+        own = ax is None
+        fig, ax = single_axes(ax, 8.0, 5.2 if not several else 5.2 + 0.18 * len(designs))
         ks = sorted({c["rock_abundance"] for c in summary["cells"]})
         span = (max(ks) - min(ks)) if len(ks) > 1 else 0.1
         offsets = (np.linspace(-0.012, 0.012, len(designs)) * span / 0.3) if several else [0.0]
@@ -280,13 +301,21 @@ def plot_success_vs_rock_abundance(ds_or_path, path, summary: dict | None = None
         top.tick_params(axis="x", colors="0.25")
         ax.legend(fontsize=8.5, loc="upper right", title=f"intervals: {summary['confidence_interval']}",
                   title_fontsize=7.5)
-        fig.suptitle(_title(ds, "success against rock abundance"), fontsize=11)
-        return _save(fig, path)
+        if own:
+            fig.suptitle(_title(ds, "success against rock abundance"), fontsize=11)
+        else:
+            ax.set_title(_title(ds, "success against rock abundance", wrap=True), fontsize=10)
+    save_figure(fig, path)
+    return fig
 
 
-def plot_failure_modes(ds_or_path, path, summary: dict | None = None) -> Path:
+def plot_failure_modes(ds_or_path, path=None, summary: dict | None = None, *, ax=None):
     """Stacked horizontal bars, one per terrain (x design): success and each first failure
-    cause, summing to 1; shares of 4 % or more are written on the bars."""
+    cause, summing to 1; shares of 4 % or more are written on the bars.
+
+    With ``ax`` (a matplotlib Axes) the bars, the legends and the title go on that Axes.
+    Returns the :class:`matplotlib.figure.Figure`; writes a PNG only when ``path`` is given.
+    """
     from matplotlib.patches import Patch
 
     from penrisk.campaign.query import designs_of, query
@@ -307,8 +336,9 @@ def plot_failure_modes(ds_or_path, path, summary: dict | None = None) -> Path:
             labels.append(f"{c['terrain']}  d{c['design']}" if several else c["terrain"])
             last = c["terrain"]
             y += 1.0
-        fig = _figure(10.0, 1.9 + 0.5 * len(cells) + (0.18 * len(designs) if several else 0))
-        ax = fig.subplots()
+        own = ax is None
+        fig, ax = single_axes(ax, 10.0, 1.9 + 0.5 * len(cells) +
+                              (0.18 * len(designs) if several else 0))
         left = np.zeros(len(cells))
         for m in modes:
             share = np.array([(c["success"]["p"] if m == "success" else c["failure_modes"][m]["p"])
@@ -326,21 +356,136 @@ def plot_failure_modes(ds_or_path, path, summary: dict | None = None) -> Path:
         ax.set_xlabel("share of samples (first cause of failure; sums to 1 with success)")
         handles = [Patch(color=_MODE_COLOURS.get(m, "0.5"), label=m.replace("_", " "))
                    for m in modes]
-        fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8.5)
-        if several:
-            key = [Patch(visible=False, label=lab) for lab in _design_labels(designs)]
-            fig.legend(handles=key, loc="outside right center", fontsize=8, handlelength=0,
-                       handletextpad=0, title="designs", title_fontsize=8.5)
-        fig.suptitle(_title(ds, "outcomes and failure modes"), fontsize=11)
-        return _save(fig, path)
+        key = [Patch(visible=False, label=lab) for lab in _design_labels(designs)]
+        if own:
+            fig.legend(handles=handles, loc="outside lower center", ncol=len(handles),
+                       fontsize=8.5)
+            if several:
+                fig.legend(handles=key, loc="outside right center", fontsize=8, handlelength=0,
+                           handletextpad=0, title="designs", title_fontsize=8.5)
+            fig.suptitle(_title(ds, "outcomes and failure modes"), fontsize=11)
+        else:  # one legend beside the Axes: the modes, then the designs' key
+            if several:
+                handles += [Patch(visible=False, label="designs:")] + key
+            ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7.5)
+            ax.set_title(_title(ds, "outcomes and failure modes", wrap=True), fontsize=10)
+    save_figure(fig, path)
+    return fig
+
+
+def success_convergence(ds_or_path, terrain: str | None = None, design: int | None = None,
+                        points: int = 60, n_min: int = 10, method: str = "wilson") -> list[dict]:
+    """The running estimate of P(success) over the first ``n`` samples of each terrain (and
+    design), for ``n`` from ``n_min`` to all of them, with its 95 % interval.
+
+    The estimate and its interval at each ``n`` are those :func:`penrisk.campaign.query.query`
+    gives for the first ``n`` samples of the cell (in sample order):
+    :func:`penrisk.campaign.stats.success_interval`, Wilson (or Clopper-Pearson with
+    ``method="clopper-pearson"``) for random and Latin-hypercube sampling, Student t over the
+    replicates for scrambled Sobol.  At the last ``n`` the estimate is the query's P(success).
+
+    Parameters
+    ----------
+    ds_or_path : a result path, or a dataset from :func:`penrisk.campaign.query.open_result`
+    terrain, design : only this terrain / design index (None: all)
+    points : about this many values of ``n``, spaced evenly on a log scale
+    n_min : the smallest ``n`` (fewer when the cell has fewer samples)
+
+    Returns
+    -------
+    list of dict
+        One per cell with samples (terrains outermost, as in the query's ``cells``):
+        ``terrain``, ``design``, and arrays ``n`` (ascending, ending at the cell's sample
+        count), ``p``, ``low``, ``high``.
+    """
+    from penrisk.campaign.query import QueryError, designs_of, terrain_names
+    from penrisk.campaign.stats import success_interval
+
+    with result_dataset(ds_or_path) as ds:
+        names, designs = terrain_names(ds), designs_of(ds)
+        if terrain is not None and terrain not in names:
+            raise QueryError(f"unknown terrain {terrain!r}; the result's terrains: "
+                             f"{', '.join(names)}")
+        if design is not None and not 0 <= int(design) < len(designs):
+            raise QueryError(f"design {design!r} is out of range (0..{len(designs) - 1})")
+        sampler = _attr(ds, "sampler", "random")
+        a = _arrays(ds, ("terrain", "design", "success", "replicate"))
+        n_all = a["success"].size
+        rep_all = a.get("replicate", np.zeros(n_all, dtype=np.int64))
+        out = []
+        for t, name in enumerate(names):
+            if terrain is not None and name != terrain:
+                continue
+            for d in range(len(designs)):
+                if design is not None and d != int(design):
+                    continue
+                rows = np.flatnonzero((a["terrain"] == t) & (a["design"] == d))
+                if rows.size == 0:
+                    continue
+                success = a["success"][rows].astype(bool)
+                rep = rep_all[rows]
+                total = rows.size
+                ns = np.unique(np.round(np.geomspace(min(n_min, total), total,
+                                                     max(2, points))).astype(np.int64))
+                ns = ns[(ns >= 1) & (ns <= total)]
+                if ns[-1] != total:
+                    ns = np.append(ns, total)
+                est = np.array([success_interval(success[:n], rep[:n], sampler, method=method)
+                                for n in ns])
+                out.append({"terrain": name, "design": d, "n": ns, "p": est[:, 0],
+                            "low": est[:, 1], "high": est[:, 2]})
+        return out
+
+
+def plot_success_convergence(ds_or_path, path=None, *, ax=None, terrain: str | None = None,
+                             design: int | None = None, curves: list[dict] | None = None):
+    """P(success) against the number of samples: for each terrain (and design) the running
+    estimate over the first ``n`` samples (log ``n`` axis) with its 95 % interval as a band
+    (:func:`success_convergence`, which ``curves`` may hand in computed).
+
+    With ``ax`` (a matplotlib Axes) the plot is drawn there and the title goes on the Axes.
+    Returns the :class:`matplotlib.figure.Figure`; writes a PNG only when ``path`` is given.
+    """
+    from penrisk.campaign.query import designs_of
+
+    with result_dataset(ds_or_path) as ds:
+        if curves is None:
+            curves = success_convergence(ds, terrain=terrain, design=design)
+        several = len(designs_of(ds)) > 1
+        title = _title(ds, "convergence of P(success) with the sample count", wrap=ax is not None)
+        interval = _attr(ds, "confidence_interval", "95 % interval")
+    own = ax is None
+    fig, ax = single_axes(ax, 9.0, 5.4 + (0.12 * len(curves) if several else 0.0))
+    for k, c in enumerate(curves):
+        colour = _colour(k)
+        label = f"{c['terrain']}" + (f"  d{c['design']}" if several else "")
+        ax.fill_between(c["n"], c["low"], c["high"], color=colour, lw=0,
+                        alpha=0.15 if len(curves) <= 4 else 0.07)
+        ax.plot(c["n"], c["p"], "-", color=colour, lw=1.5,
+                label=f"{label}: {c['p'][-1]:.3f} at n = {c['n'][-1]}")
+    ax.set_xscale("log")
+    if curves:
+        ax.set_xlim(min(c["n"][0] for c in curves), max(c["n"][-1] for c in curves))
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("samples n of the terrain" + (" and design" if several else "") +
+                  " (the first n, in sample order)")
+    ax.set_ylabel("P(success) over the first n samples")
+    ax.grid(True, which="both", color="0.9", lw=0.6)
+    ax.legend(fontsize=8, loc="best", title=f"band: {interval}", title_fontsize=7.5)
+    if own:
+        fig.suptitle(title, fontsize=11)
+    else:
+        ax.set_title(title, fontsize=10)
+    save_figure(fig, path)
+    return fig
 
 
 # ------------------------------------------------------------------------------ report
 
 def write_report(ds_or_path, out_dir, result_name: str | None = None) -> dict[str, Path]:
     """Draw every figure of :data:`FIGURES` into ``out_dir`` (created if missing; its parent
-    must exist), with ``summary.json`` (the query of every terrain and design) and
-    ``index.md`` listing the figures.  Returns ``{file name: path}``."""
+    must exist) as PNG files, with ``summary.json`` (the query of every terrain and design)
+    and ``index.md`` listing the figures.  Returns ``{file name: path}``."""
     from penrisk.campaign.query import query, summarize_text
     from penrisk.errors import InputError
     from penrisk.io.files import write_json
@@ -358,14 +503,18 @@ def write_report(ds_or_path, out_dir, result_name: str | None = None) -> dict[st
         summary = query(ds)
         if result_name:
             summary["result"] = result_name
-        written = {
-            "depth_distributions.png": plot_depth_distributions(
-                ds, out_dir / "depth_distributions.png", summary),
-            "peak_g_vs_depth.png": plot_peak_g_vs_depth(ds, out_dir / "peak_g_vs_depth.png"),
-            "success_vs_rock_abundance.png": plot_success_vs_rock_abundance(
-                ds, out_dir / "success_vs_rock_abundance.png", summary),
-            "failure_modes.png": plot_failure_modes(ds, out_dir / "failure_modes.png", summary),
+        draw = {
+            "depth_distributions.png": lambda p: plot_depth_distributions(ds, p, summary),
+            "peak_g_vs_depth.png": lambda p: plot_peak_g_vs_depth(ds, p),
+            "success_vs_rock_abundance.png":
+                lambda p: plot_success_vs_rock_abundance(ds, p, summary),
+            "failure_modes.png": lambda p: plot_failure_modes(ds, p, summary),
+            "success_convergence.png": lambda p: plot_success_convergence(ds, p),
         }
+        written = {}
+        for name in FIGURES:
+            draw[name](out_dir / name)
+            written[name] = out_dir / name
         write_json(summary, out_dir / "summary.json")
         written["summary.json"] = out_dir / "summary.json"
         table = summarize_text(ds)
@@ -389,7 +538,8 @@ def write_report(ds_or_path, out_dir, result_name: str | None = None) -> dict[st
 
 
 __all__ = ["FIGURES", "plot_depth_distributions", "plot_failure_modes", "plot_peak_g_vs_depth",
-           "plot_success_vs_rock_abundance", "write_report"]
+           "plot_risk_shift", "plot_success_convergence", "plot_success_vs_rock_abundance",
+           "success_convergence", "write_report"]
 
 
 def plot_risk_shift(shift, ax=None, path=None):
@@ -409,10 +559,11 @@ def plot_risk_shift(shift, ax=None, path=None):
         names = [f"{t} d{int(d)}" for t, d in zip(names, shift["design"].values)]
     y = np.arange(len(names))
     if ax is None:
-        fig = _figure(10.5, 1.2 + 0.55 * len(names))
+        fig = new_figure(10.5, 1.2 + 0.55 * len(names))
         ax_p, ax_d = fig.subplots(1, 2, sharey=True)
     else:
-        fig, ax_p, ax_d = ax.figure, ax, None
+        fig, ax_p = single_axes(ax, 10.5, 4.0)
+        ax_d = None
     for j, label in enumerate(labels):
         off = (j - 0.5) * 0.3
         p = shift["p_success"].values[j]
@@ -443,6 +594,5 @@ def plot_risk_shift(shift, ax=None, path=None):
         ax_d.legend(loc="best", fontsize=8)
         ax_d.grid(axis="x", alpha=0.3)
         fig.suptitle(f"{shift.attrs.get('campaign', '')}: {labels[0]} -> {labels[1]}")
-    if path is not None:
-        _save(fig, path)
+    save_figure(fig, path)
     return fig

@@ -8,20 +8,28 @@ import pathlib
 import numpy as np
 
 from penrisk.compare import QUANTITIES, CompareResult
-from penrisk.io.files import atomic_path
+from penrisk.plotting.figures import new_figure, save_figure
 
 
-def plot_compare(result: CompareResult, path, title: str | None = None) -> pathlib.Path:
-    """Draw measured against predicted and save it as a PNG (atomically).
+def plot_compare(result: CompareResult, path: str | pathlib.Path | None = None,
+                 title: str | None = None):
+    """Measured against predicted, drawn.
 
     Panels: measured vs predicted depth, payload peak g and crush (1:1 line, test ids,
     error bars from the ``*_sigma`` columns), the depth residual against ``v0`` coloured
     by soil, and one small panel per test with a time series, measured and predicted
-    traces overlaid.  Uses matplotlib's Agg canvas directly (no pyplot, no global backend
-    change).
+    traces overlaid.  Drawn on matplotlib's Agg canvas (no pyplot, no backend change).
+
+    Parameters
+    ----------
+    result : a :class:`~penrisk.compare.CompareResult`
+    path : write the figure there as a PNG (atomically); None: only return it
+    title : the figure's title (default: the campaign, the model and the RMSEs)
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
     ds = result.dataset
@@ -31,8 +39,7 @@ def plot_compare(result: CompareResult, path, title: str | None = None) -> pathl
         if "has_series" in ds else []
     n_cols_s = 4
     n_rows_s = -(-len(series_idx) // n_cols_s)
-    fig = Figure(figsize=(16, 4.6 + 2.6 * n_rows_s), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = new_figure(16, 4.6 + 2.6 * n_rows_s)
     if n_rows_s:
         top, bottom = fig.subfigures(2, 1, height_ratios=[4.6, 2.6 * n_rows_s])
     else:
@@ -128,10 +135,8 @@ def plot_compare(result: CompareResult, path, title: str | None = None) -> pathl
             title += f"   |   left out (x): {', '.join(result.excluded)}"
     fig.suptitle(title, fontsize=11)
     _place_labels(fig, requests)
-
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    return pathlib.Path(path)
+    save_figure(fig, path)
+    return fig
 
 
 def _place_labels(fig, requests, fontsize=7.0):
@@ -245,3 +250,6 @@ def _series_panel(ax, ds, i, tid):
         ax2.plot(t_ms[ok_t], p[ok_t], lw=0.9, color=colour)
         ax2.set_ylabel("depth [m]", fontsize=8, color=colour if drew_g else "black")
         ax2.tick_params(labelsize=7)
+
+
+__all__ = ["plot_compare"]

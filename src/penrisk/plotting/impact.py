@@ -4,28 +4,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from penrisk.io.files import atomic_path
+from penrisk.plotting.figures import new_figure, save_figure
 
 
-def plot_impact(result, path: str | Path, title: str = "") -> None:
-    """Four stacked panels sharing the time axis [ms], written to ``path`` (PNG).
+def plot_impact(result, path: str | Path | None = None, title: str = ""):
+    """Four stacked panels sharing the time axis [ms]: depths, velocities, forces and the
+    accelerometers.
 
     Parameters
     ----------
     result : :class:`penrisk.simulate.ImpactResult` with a ``trace``
-    path : output file
+    path : write the figure there as a PNG (atomically); None: only return it
     title : first line of the figure title
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     tr = result.trace
     if tr is None:
         raise ValueError("plot_impact needs the impact's trace: simulate(..., trace=True)")
     t_ms = tr.time.values * 1e3
-    fig, axes = plt.subplots(4, 1, figsize=(9, 11), sharex=True, constrained_layout=True)
+    fig = new_figure(9, 11)
+    axes = fig.subplots(4, 1, sharex=True)
 
     ax = axes[0]
     ax.plot(t_ms, tr.z_m.values, label="nose tip depth z")
@@ -62,9 +63,11 @@ def plot_impact(result, path: str | Path, title: str = "") -> None:
 
     flags = [f for f in ("bottomed", "timed_out", "diverged") if getattr(result, f)]
     fig.suptitle(f"{title}\ndepth {result.depth_m:.3f} m, payload {result.payload_peak_g:.1f} g, "
-                 f"crush {result.crush_m * 1e3:.1f} mm" + (f" [{', '.join(flags)}]" if flags else ""))
+                 f"crush {result.crush_mm:.1f} mm" + (f" [{', '.join(flags)}]" if flags else ""))
     for ax in axes:
         ax.grid(alpha=0.3)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path)
+    return fig
+
+
+__all__ = ["plot_impact"]

@@ -15,18 +15,12 @@ import math
 
 import numpy as np
 
+from penrisk.plotting.figures import new_figure, save_figure
+
 _QUANTITY_LABELS = {"depth_m": "depth", "payload_peak_g": "payload peak", "nose_peak_g":
                     "nose peak", "crush_mm": "crush", "series_payload_g": "payload trace",
                     "series_nose_g": "nose trace", "series_depth_m": "depth trace"}
 _COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#7f7f7f")
-
-
-def _figure(w, h):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(w, h), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
 
 
 def plot_loop(forward, path=None, title: str | None = None):
@@ -47,7 +41,7 @@ def plot_loop(forward, path=None, title: str | None = None):
     if not steps[0]["effects"]:
         labels[0] = "baseline"
     x = np.arange(len(steps))
-    fig = _figure(13.5, 4.2)
+    fig = new_figure(13.5, 4.2)
     ax_s, ax_r, ax_t = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1, 1, 1.5]})
 
     ax_s.plot(x, [p["score"] for p in steps], "o-", color=_COLOURS[0], label="fitted")
@@ -96,10 +90,7 @@ def plot_loop(forward, path=None, title: str | None = None):
     ax_t.legend(fontsize=7, ncol=2)
     fig.suptitle(title or f"{before.campaign_name}: from {steps[0]['model']} to "
                           f"{steps[-1]['model']}")
-    if path is not None:
-        from penrisk.io.files import atomic_path
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png", dpi=110)
+    save_figure(fig, path)
     return fig
 
 

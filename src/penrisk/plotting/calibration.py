@@ -1,5 +1,9 @@
-"""Plots of a calibration and of a diagnosis (matplotlib's Agg canvas, no pyplot; written
-atomically, like :func:`penrisk.compare.plot_compare`)."""
+"""Pictures of a calibration (:func:`penrisk.calibration.calibrate`) and of a diagnosis
+(:func:`penrisk.calibration.diagnose`).
+
+Drawn on matplotlib's Agg canvas (no pyplot, no backend change); each function returns the
+:class:`matplotlib.figure.Figure`, and writes a PNG (atomically) only when given a path.
+"""
 
 from __future__ import annotations
 
@@ -8,21 +12,9 @@ import math
 import numpy as np
 
 from penrisk.compare import QUANTITIES
-from penrisk.io.files import atomic_path
+from penrisk.plotting.figures import new_figure, save_figure
 
-
-def _figure(size):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=size, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _save(fig, path):
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    return path
+_DPI = 100
 
 
 def _test_scores(res, which):
@@ -41,10 +33,21 @@ def _initial_scores(res):
     return np.where(w > 0, np.sqrt(loss / np.where(w > 0, w, 1.0)), np.nan)
 
 
-def plot_calibration(result, path, title: str | None = None):
+def plot_calibration(result, path=None, title: str | None = None):
     """Per-test scores at the start, fitted and held out; the fitted normalised residuals
-    per summary quantity; the fitted parameters relative to their start, with error bars."""
-    fig = _figure((15, 4.8))
+    per summary quantity; the fitted parameters relative to their start, with error bars.
+
+    Parameters
+    ----------
+    result : a :class:`~penrisk.calibration.CalibrationResult`
+    path : write the figure there as a PNG (atomically); None: only return it
+    title : the figure's title (default: the campaign, the model and the scores)
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = new_figure(15, 4.8)
     ax1, ax2, ax3 = fig.subplots(1, 3, width_ratios=[1.3, 1.3, 1.0])
     ids = [t["test_id"] for t in result.tests]
     x = np.arange(len(ids))
@@ -98,7 +101,8 @@ def plot_calibration(result, path, title: str | None = None):
     fig.suptitle(title or f"calibrate {result.campaign_name}: model {result.model_name}, "
                  f"score {result.score_initial:.3g} -> {result.score:.3g} (cross-validated "
                  f"{result.score_cv:.3g})", fontsize=11)
-    return _save(fig, path)
+    save_figure(fig, path, dpi=_DPI)
+    return fig
 
 
 CURVES_SHOWN = 8
@@ -165,15 +169,26 @@ def _plot_profile(ax, block, key, xlabel, title):
     ax.set_title(title, fontsize=10)
 
 
-def plot_diagnosis(diag, path, title: str | None = None):
+def plot_diagnosis(diag, path=None, title: str | None = None):
     """The baseline's depth residual against v0 and depth per soil, its residuals over time
     within the traces, the candidates ranked by cross-validated score (significant ones
     filled), the residual-force terms, and per-test scores of the baseline and the best
     candidate; below, the force-penetration curves measured and predicted, and the
-    residual-force profiles by depth and by velocity with their standard errors."""
+    residual-force profiles by depth and by velocity with their standard errors.
+
+    Parameters
+    ----------
+    diag : a :class:`~penrisk.calibration.DiagnoseResult`
+    path : write the figure there as a PNG (atomically); None: only return it
+    title : the figure's title (default: the campaign and the verdict)
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     from penrisk.core.layout import O_DEPTH
     base = diag.baseline
-    fig = _figure((16, 13))
+    fig = new_figure(16, 13)
     axes = fig.subplots(3, 3)
     ds = base.evaluator.ds
     soils = list(dict.fromkeys(str(s) for s in ds["soil"].values))
@@ -268,7 +283,8 @@ def plot_diagnosis(diag, path, title: str | None = None):
     import textwrap
     fig.suptitle(title or "\n".join(textwrap.wrap(f"diagnose {base.campaign_name}: "
                                                   + diag.verdict, 170)), fontsize=10)
-    return _save(fig, path)
+    save_figure(fig, path, dpi=_DPI)
+    return fig
 
 
 __all__ = ["plot_calibration", "plot_diagnosis"]
