@@ -1,6 +1,6 @@
 """penrisk: Monte Carlo landing risk for planetary penetrator probes.
 
-The physics is the semi-empirical two-body impact model of ``shared/MODEL.md`` (after
+The physics is the semi-empirical two-body impact model of ``docs/model/baseline.md`` (after
 Feldmann et al.), integrated by a numba RK23 kernel (:mod:`penrisk.core`), with optional
 named effects (:mod:`penrisk.effects`).
 """

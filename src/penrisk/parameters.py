@@ -35,7 +35,7 @@ class LoadLimiter:
     k_ll_Npm : elastic stiffness [N/m]
     stroke_m : usable crush stroke [m]; once crushed this far it bottoms out
     k_stop_Npm : hard-stop stiffness once bottomed, and of the payload guard [N/m];
-        ``None`` means ``50 * k_ll_Npm`` (MODEL.md choice)
+        ``None`` means ``50 * k_ll_Npm`` (docs/model/baseline.md choice)
     guard_m : how far the payload may lift off its seat before the guard stops it [m]
     """
 
@@ -103,7 +103,7 @@ class Probe:
 
 @dataclass(frozen=True)
 class Soil:
-    """Soil parameters of the semi-empirical model (MODEL.md, paper section 2.1).
+    """Soil parameters of the semi-empirical model (docs/model/baseline.md, paper section 2.1).
 
     Parameters
     ----------

@@ -82,7 +82,7 @@ def warn_out_of_range(rows: np.ndarray, outputs: Mapping[str, np.ndarray] | None
 
 @dataclass
 class ImpactResult:
-    """Outputs of one impact (MODEL.md "Outputs per impact"), and its time series."""
+    """Outputs of one impact (docs/model/baseline.md §4.4 "Outputs per impact"), and its time series."""
 
     depth_m: float
     payload_peak_g: float

@@ -83,7 +83,7 @@ VARIANTS = {"baseline": [], "depth_hardening": ["-DC_DEPTH_HARDENING"]}
 def load(variant: str = "baseline") -> CLoop:
     """Compile (once per process and source) and load the C loop.
 
-    ``variant``: ``"baseline"`` (MODEL.md) or ``"depth_hardening"`` (the baseline with that
+    ``variant``: ``"baseline"`` (docs/model/baseline.md) or ``"depth_hardening"`` (the baseline with that
     effect, its parameter ``h`` in the row's first effect column).
     """
     flags = [*CFLAGS, *layout_macros(), *VARIANTS[variant]]

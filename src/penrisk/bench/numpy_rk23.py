@@ -3,7 +3,7 @@
 This is what one would write without a compiler: the same fixed-step Bogacki-Shampine
 RK23 as :mod:`penrisk.core.kernel` (FSAL, the third-order solution propagated, the history
 ``z_max``, ``c_max`` updated after each step, the depth from the cubic Hermite peak in the
-step where ``v`` turns), with every force law of ``shared/MODEL.md`` written as whole-array
+step where ``v`` turns), with every force law of ``docs/model/baseline.md`` written as whole-array
 expressions over the impacts still running.  Each impact stops on its own condition
 (``v <= 0`` and ``u <= 0``, or ``t_max``): its outputs are written then and it is dropped
 from the working arrays (the state and the per-impact constants are two 2-D arrays, so
@@ -53,7 +53,7 @@ def _rock_collision(rows, v0, rigid, m_prim, m_pl, radius):
 
 
 def _derivs(z, v, y, u, zmh, cmh, P, any_rigid):
-    """Accelerations and forces at one stage for every running impact (MODEL.md)."""
+    """Accelerations and forces at one stage for every running impact (docs/model/baseline.md)."""
     # Soil: contact for z > 0, and at z = 0 while moving down.
     contact = (z > 0.0) | ((z == 0.0) & (v > 0.0))
     kser = P[_KSER]
@@ -226,7 +226,7 @@ def run_numpy(rows: np.ndarray, t_max: float = 2.0) -> dict[str, np.ndarray]:
         diverged = ~((np.abs(zn) < run) & (np.abs(vn) < run) & (np.abs(yn) < run)
                      & (np.abs(un) < run))
 
-        # Deepest point: the Hermite peak in the step where v turns (MODEL.md).
+        # Deepest point: the Hermite peak in the step where v turns (docs/model/baseline.md).
         turn = (v > 0.0) & (vn <= 0.0)
         depth = S[_DEPTH]
         np.maximum(depth, np.where(turn, -np.inf, zn), out=depth)

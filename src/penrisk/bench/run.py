@@ -27,7 +27,7 @@ How each figure is measured
   per-call overhead is spread thin: 4000 impacts (at 4000 and 16000 its cost per
   impact-step is the same within 2 %; at 1000 it is 1.7 times higher), in quick mode too.
 - solve_ivp: ``method="RK23"`` on the reference implementation's right-hand side
-  (:mod:`penrisk.reference.scipy_model`: the same MODEL.md baseline), one impact at a time,
+  (:mod:`penrisk.reference.scipy_model`: the same docs/model/baseline.md baseline), one impact at a time,
   with only the stop and turning-point events (its peak sampling is left out: not part of
   the solve).  ``rtol`` is searched from loose to tight (``atol = rtol * 1e-3``) per preset,
   and the first whose depth error is no larger than the kernel's at 1e-5 s is kept.
@@ -295,7 +295,7 @@ def scipy_depth(impact, rtol: float, atol: float) -> tuple[float, int]:
     """Depth [m] and RHS evaluations of one impact by ``solve_ivp(method="RK23")``.
 
     The right-hand side and events are those of :mod:`penrisk.reference.scipy_model` (the
-    same MODEL.md baseline); only the depth is extracted (largest ``z`` at a turning point
+    same docs/model/baseline.md baseline); only the depth is extracted (largest ``z`` at a turning point
     of the primary, or the final ``z`` if it is still moving down).
     """
     from penrisk.reference.scipy_model import depth_of, integrate

@@ -283,7 +283,7 @@ def measured_force_samples(baseline):
 
 def _baseline_force(baseline, i, z, v):
     """The baseline soil force [N] while loading (moving down, ``z = z_max``) at ``(z, v)``,
-    and its derivatives in log Cd and log Cms (MODEL.md's force laws)."""
+    and its derivatives in log Cd and log Cms (docs/model/baseline.md's force laws)."""
     from penrisk.core.layout import DIAM, E_SOIL, GRAV, K0, L_BODY, MU, NU, RHO
     ev = baseline.evaluator
     row = ev.base_rows[i]

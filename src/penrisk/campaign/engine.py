@@ -119,7 +119,7 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
         else:
             table[_COLUMN[k]] = col
         out[k] = col
-    # The hard stop follows the limiter stiffness unless set (MODEL.md: 50 k_LL).
+    # The hard stop follows the limiter stiffness unless set (docs/model/baseline.md: 50 k_LL).
     table["k_stop_Npm"] = hard_stop_stiffness(table["k_ll_Npm"], table["k_stop_Npm"])
 
     # ---- soil class per row, then its parameters

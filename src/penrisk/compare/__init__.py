@@ -16,7 +16,7 @@ Conventions
 -----------
 - Residual = predicted - measured, in the units of the campaign's ``tests.csv`` columns:
   ``depth_m`` [m], ``payload_peak_g`` and ``nose_peak_g`` [g0], ``crush_mm`` [mm].
-- The predicted depth is the deepest point of the nose tip (MODEL.md "Outputs"); measured
+- The predicted depth is the deepest point of the nose tip (docs/model/baseline.md §4.4); measured
   depths are taken at rest, after the soil's elastic spring-back of a few mm.  The
   comparison shows that difference; it does not correct for it.
 - A test whose prediction diverged or timed out is flagged and left out of every RMSE.

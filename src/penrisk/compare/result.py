@@ -215,7 +215,7 @@ class CompareResult:
         ]
         if young:
             lines.append("Young depth: Young's empirical equation (SAND97-2426, as restated "
-                         "in MODEL.md) for soils with an S_number; a cross-check only.")
+                         "in docs/model/baseline.md) for soils with an S_number; a cross-check only.")
         lines.append("")
         lines.append("RMSE of predicted - measured, over the tests with a valid prediction ("
                      + (f"left out, diverged or timed out: {', '.join(excluded)}"
@@ -318,7 +318,7 @@ def compare_drop_tests(path_or_ds, soils: Mapping[str, Soil] | None = None, mode
                                      s, p.nose_length_m)
     out["young_depth_m"] = ("test", young, {
         "units": "m", "long_name": "penetration depth by Young's empirical equation "
-        "(SAND97-2426, MODEL.md restatement; NaN: soil has no S_number)"})
+        "(SAND97-2426, docs/model/baseline.md restatement; NaN: soil has no S_number)"})
     young_rmse = {}
     measured_depth = np.asarray(ds["depth_m"].values, dtype=np.float64)
     if np.isfinite(young).any() and np.isfinite(measured_depth).any():

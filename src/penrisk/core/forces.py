@@ -1,6 +1,6 @@
 """Baseline force laws of the semi-empirical penetrator model, as plain jitted functions.
 
-Each function is one term of ``shared/MODEL.md`` (after Feldmann et al., section 2.1, who
+Each function is one term of ``docs/model/baseline.md`` (after Feldmann et al., section 2.1, who
 adapted Bendix's footpad-soil law via Witte et al.), on floats in SI units, so the kernel
 can inline it and a test can call it directly.  Sign convention: positive down; a soil
 force that is positive resists downward motion.
@@ -24,7 +24,7 @@ from penrisk.core.jit import jit, lane_inline
 
 FRICTION_BAND_MPS = 1e-3
 """Half-width of the velocity band over which the Coulomb friction sign is made continuous
-[m/s] (MODEL.md).  It acts as a stiff damper, so the step check includes it."""
+[m/s] (docs/model/baseline.md).  It acts as a stiff damper, so the step check includes it."""
 
 
 @jit
@@ -32,7 +32,7 @@ def bearing_stiffnesses(Cms, rho, g, area, E, nu, radius):
     """Plastic, elastic and series stiffness of the soil bearing [N/m].
 
     ``f_ms = Cms rho g A`` (plastic, grows with g: overburden), ``k_s = 2 E r / (1 - nu)``
-    (elastic; MODEL.md keeps the paper's ``1 - nu`` rather than Boussinesq's
+    (elastic; docs/model/baseline.md keeps the paper's ``1 - nu`` rather than Boussinesq's
     ``1 - nu^2``), loaded in series: ``k_ser = f_ms k_s / (f_ms + k_s)``.
     """
     f_ms = Cms * rho * g * area
@@ -74,7 +74,7 @@ def bearing_force(z, z_max, k_ser_z, k_ser_zmax, k_s):
 def drag_force(v, drag_b):
     """Dispersion drag ``F_dd = Cd rho A v^2`` [N] while moving into the soil, else 0.
 
-    ``drag_b = Cd rho A`` [kg/m].  Acting only for ``v > 0`` is a MODEL.md choice: the
+    ``drag_b = Cd rho A`` [kg/m].  Acting only for ``v > 0`` is a docs/model/baseline.md choice: the
     soil displaced ahead of the nose is not dragged back on rebound.
     """
     f = drag_b * v * v
@@ -83,7 +83,7 @@ def drag_force(v, drag_b):
 
 @jit(inline=lane_inline)
 def friction_force(z, v, fric_c, body_length):
-    """Shaft friction ``F_fr = mu K0 rho g (pi D) I(z) s(v)`` [N] (MODEL.md choice).
+    """Shaft friction ``F_fr = mu K0 rho g (pi D) I(z) s(v)`` [N] (docs/model/baseline.md choice).
 
     Coulomb friction against the geostatic lateral pressure ``K0 rho g zeta`` on the
     embedded shaft; ``fric_c = mu K0 rho g pi D`` [N/m^2].  ``I(z) = z^2/2`` while the body
@@ -112,7 +112,7 @@ def limiter_force(c, c_max, k_ll, f_lim, stroke, k_stop, guard):
 
     Returns ``(F_LL, delta, bottomed)``.  Elastic up to ``f_lim``, then a plateau that
     crushes permanently (paper Fig. 4b); once the stroke is used the force rises along the
-    hard stop ``k_stop`` (MODEL.md choice: 50 k_LL).  The guard stops the payload lifting
+    hard stop ``k_stop`` (docs/model/baseline.md choice: 50 k_LL).  The guard stops the payload lifting
     more than ``guard`` above its uncrushed seat; its force adds to the limiter's.
     """
     cm = c if c > c_max else c_max
@@ -140,7 +140,7 @@ def hermite_peak(z0, v0, z1, v1, h):
     """Largest value of the cubic Hermite interpolant through ``(z0, v0)``, ``(z1, v1)``.
 
     Used in the step where ``v`` changes sign (``v0 > 0 >= v1``): taking ``z1`` instead
-    would carry an ``O(a dt^2)`` error and hide the method's third order (MODEL.md).
+    would carry an ``O(a dt^2)`` error and hide the method's third order (docs/model/baseline.md).
     ``dz/dtheta = a theta^2 + b theta + c`` on ``theta in [0, 1]`` has exactly one root there.
     """
     a = 6.0 * (z0 - z1) + 3.0 * h * (v0 + v1)

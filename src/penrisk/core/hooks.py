@@ -1,4 +1,4 @@
-"""The "neglect" variant of every effect hook: the baseline model of MODEL.md.
+"""The "neglect" variant of every effect hook: the baseline model of docs/model/baseline.md.
 
 The kernel (:mod:`penrisk.core.kernel`) calls these hooks at fixed places; a model
 variant with effects switched on is the same kernel source compiled against hooks that

@@ -3,7 +3,7 @@
 An :class:`Effect` is one documented term (PySDM style: a named option with its paper),
 plugged into one hook of the kernel (see :mod:`penrisk.core.hooks` for the hooks and
 their signatures).  A :class:`Model` is a choice of effects; ``Model()`` is the baseline of
-MODEL.md with every effect neglected.  Each distinct choice is compiled once: the kernel
+docs/model/baseline.md with every effect neglected.  Each distinct choice is compiled once: the kernel
 source is copied into a generated module whose hook block composes the chosen effects, and
 that module is cached on disk by numba like any other, under a name that hashes everything
 it depends on, so a second start loads machine code instead of compiling.
@@ -78,7 +78,7 @@ def cache_dir() -> Path:
 class Model:
     """A model variant: the baseline plus the named effects, compiled into one kernel.
 
-    >>> Model()                       # the baseline of MODEL.md, every effect neglected
+    >>> Model()                       # the baseline of docs/model/baseline.md, every effect neglected
     >>> Model(["depth_hardening"])    # one effect switched on
     """
 

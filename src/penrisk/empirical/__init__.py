@@ -1,7 +1,7 @@
 """Empirical penetration equations: independent cross-checks of the semi-empirical model.
 
 :func:`young_depth_m` is Young's soil penetration equation (Sandia SAND97-2426), in the
-form MODEL.md restates it.
+form docs/model/baseline.md restates it.
 """
 
 from penrisk.empirical.young import (

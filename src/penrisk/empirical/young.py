@@ -5,7 +5,7 @@ Reference
 Young, C. W., *Penetration Equations*, Sandia National Laboratories report SAND97-2426,
 1997.
 
-The form implemented here is the one MODEL.md restates "as commonly restated" from
+The form implemented here is the one docs/model/baseline.md restates "as commonly restated" from
 secondary sources; it has **not** been verified against the report itself. In US units
 (``W`` weight [lb], ``A`` cross-section area [in^2], ``V`` impact velocity [ft/s], depth
 ``D`` [ft])::
@@ -29,7 +29,7 @@ is 0.94 % deeper, a jump of that size at 60.96 m/s. The constant that would make
 is ``0.3 ln(1.8) / 100 = 0.0017634``, which rounds to 0.00176, not 0.00178. We keep the
 published constants (no re-fit) and document the jump; the tests check the branches meet
 to 1 %, the tolerance these constants allow. (Low-velocity SI restatements with a
-coefficient of 8e-4 do not meet the high branch at all: MODEL.md says not to copy them.)
+coefficient of 8e-4 do not meet the high branch at all: docs/model/baseline.md says not to copy them.)
 """
 
 from __future__ import annotations
@@ -121,7 +121,7 @@ def young_depth_m(mass_kg, diameter_m, v0_mps, S_number, nose_length_m, nose="og
     References
     ----------
     Young, C. W., *Penetration Equations*, Sandia National Laboratories report
-    SAND97-2426, 1997. Form restated from secondary sources (MODEL.md), not verified
+    SAND97-2426, 1997. Form restated from secondary sources (docs/model/baseline.md), not verified
     against the report.
     """
     m = np.asarray(mass_kg, dtype=float)

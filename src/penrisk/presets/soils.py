@@ -1,14 +1,14 @@
 """Soil presets.
 
 Sources: the reference paper's Table 3 (DEM Mars soil) and Table 4 (WF 34 quartz sand and
-Syar, after Wippermann et al.), with the MODEL.md choices for what the tables lack.
+Syar, after Wippermann et al.), with the docs/model/baseline.md choices for what the tables lack.
 """
 
 import math
 
 from penrisk.parameters import Soil
 
-# Wall friction, where the paper gives none (MODEL.md choice): mu = tan(2 phi / 3).
+# Wall friction, where the paper gives none (docs/model/baseline.md choice): mu = tan(2 phi / 3).
 def _wall_friction(phi_deg: float) -> float:
     return math.tan(math.radians(2.0 * phi_deg / 3.0))
 
@@ -26,7 +26,7 @@ WF34 = Soil(
     Cd=0.8,
     Cms=20.0,
     cohesion_Pa=0.0,
-    source="Quartz sand WF 34, paper Table 4; nu = 0.3 and mu = tan(2 phi/3) (MODEL.md "
+    source="Quartz sand WF 34, paper Table 4; nu = 0.3 and mu = tan(2 phi/3) (docs/model/baseline.md "
            "choices); Cd, Cms first guesses matching tests #3/#4 roughly",
 )
 
@@ -43,7 +43,7 @@ SYAR = Soil(
     Cd=0.3,
     Cms=20.0,
     cohesion_Pa=4020.0,
-    source="Syar, paper Table 4; nu = 0.3 and mu = tan(2 phi/3) (MODEL.md choices); Cd, "
+    source="Syar, paper Table 4; nu = 0.3 and mu = tan(2 phi/3) (docs/model/baseline.md choices); Cd, "
            "Cms first guesses for tests #7/#8",
 )
 
@@ -61,5 +61,5 @@ MARS_DEM = Soil(
     Cms=85.0,
     cohesion_Pa=0.0,
     source="DEM Mars soil, paper Table 3 and section 2.3 (Cms = 85, Cd = 0.95); E_s = 1e7 Pa, "
-           "rho = 1500 kg/m^3, phi = 30 deg (MODEL.md choices)",
+           "rho = 1500 kg/m^3, phi = 30 deg (docs/model/baseline.md choices)",
 )

@@ -1,6 +1,6 @@
-"""The MODEL.md baseline solved with :func:`scipy.integrate.solve_ivp`: a reference.
+"""The docs/model/baseline.md baseline solved with :func:`scipy.integrate.solve_ivp`: a reference.
 
-This is an independent implementation of the baseline impact model (``MODEL.md``,
+This is an independent implementation of the baseline impact model (``docs/model/baseline.md``,
 sections "Frame and state" to "Integration and outputs"), written from that specification
 alone so that it can cross-check the compiled fixed-step kernel in tests and benchmarks.
 It trades speed for clarity: adaptive steps with tight tolerances, events located by root
@@ -8,7 +8,7 @@ finding, and every force law written once, as a plain scalar function.
 
 How the history is made part of a smooth ODE
 --------------------------------------------
-MODEL.md updates the history (deepest depth ``z_max``, largest limiter compression
+docs/model/baseline.md updates the history (deepest depth ``z_max``, largest limiter compression
 ``c_max``) after each fixed step. An adaptive solver has no "after each step" hook that
 its error control would see, so here the history is carried as two extra state
 variables with switching rates::
@@ -18,30 +18,30 @@ variables with switching rates::
 
 While the body loads fresh soil, ``z_max`` and ``z`` integrate the same rate, so they stay
 equal; once ``v`` turns, ``z_max`` freezes. The force laws use ``max(z_max, z)`` and
-``max(c_max, c)`` exactly as MODEL.md writes them, so a rounding-level lag of the
+``max(c_max, c)`` exactly as docs/model/baseline.md writes them, so a rounding-level lag of the
 integrated history behind ``z`` (or ``c``) changes no force, and every force stays a
 continuous function of the extended state. The switches in the history rates (and the
 kinks of the force laws) are where the adaptive step control shrinks the step.
 
 The two-body state is ``[z, v, c, w, z_max, c_max]`` with ``c = y - z`` and
-``w = u - v``: MODEL.md's equations of motion, with the payload carried relative to the
+``w = u - v``: docs/model/baseline.md's equations of motion, with the payload carried relative to the
 primary so that the limiter compression (a fraction of a millimetre while elastic) gets its
 own error control instead of being the difference of two positions near a metre. A rigid
 payload (no limiter) has the state ``[z, v, z_max]`` and the mass ``m_prim + m_pl``.
 
 How the run stops
 -----------------
-MODEL.md stops when both bodies have stopped moving down (``v <= 0`` and ``u <= 0``). Here
+docs/model/baseline.md stops when both bodies have stopped moving down (``v <= 0`` and ``u <= 0``). Here
 that is one terminal event on ``max(v, u)`` crossing zero from above: ``max`` of two
 continuous functions is continuous, so the root finder locates the first instant at which
 *both* velocities are non-positive. If the primary turns while the payload is still moving
 down (``u > 0``), the event does not fire and the integration simply goes on, which is the
-behaviour MODEL.md asks for without restarting the solver. A second, non-terminal event on
+behaviour docs/model/baseline.md asks for without restarting the solver. A second, non-terminal event on
 ``v`` crossing zero from above records every turning point of the primary; the depth is
-the largest ``z`` at those events (the analogue of MODEL.md's Hermite maximum, but located
+the largest ``z`` at those events (the analogue of docs/model/baseline.md's Hermite maximum, but located
 on the solver's dense output to root-finder precision), or the end state's ``z`` if the
 primary is still moving down when the integration ends (``t_end``, or the time limit).
-Events are seen as sign changes between accepted steps, like MODEL.md's end-of-step test.
+Events are seen as sign changes between accepted steps, like docs/model/baseline.md's end-of-step test.
 
 How the peaks are sampled
 -------------------------
@@ -72,7 +72,7 @@ G0 = G_EARTH
 
 SIGN_BAND_MPS = 1e-3
 """Half-width of the velocity band over which the friction sign ``s(v)`` is linear [m/s]
-(MODEL.md: ``s = v / 1e-3`` for ``|v| < 1e-3 m/s``)."""
+(docs/model/baseline.md: ``s = v / 1e-3`` for ``|v| < 1e-3 m/s``)."""
 
 
 @dataclass(frozen=True)
@@ -96,12 +96,12 @@ class _Coefficients:
 
 
 def _coefficients(impact: Impact) -> _Coefficients:
-    """Derive the force-law coefficients of MODEL.md from an :class:`Impact`."""
+    """Derive the force-law coefficients of docs/model/baseline.md from an :class:`Impact`."""
     probe, soil, g = impact.probe, impact.soil, impact.gravity
     r = 0.5 * probe.diameter_m
     area = math.pi * r * r  # the baseline idealises the body as a cylinder
     f_ms = soil.Cms * soil.rho_kgm3 * g * area  # plastic stiffness, grows with g [N/m]
-    k_s = 2.0 * soil.E_Pa * r / (1.0 - soil.nu)  # MODEL.md keeps the paper's (1 - nu)
+    k_s = 2.0 * soil.E_Pa * r / (1.0 - soil.nu)  # docs/model/baseline.md keeps the paper's (1 - nu)
     k_ser = f_ms * k_s / (f_ms + k_s)  # the two springs in series
     friction = soil.mu * soil.k0 * soil.rho_kgm3 * g * math.pi * probe.diameter_m
     common = dict(
@@ -118,7 +118,7 @@ def _coefficients(impact: Impact) -> _Coefficients:
 
 
 def soil_forces(k: _Coefficients, z: float, v: float, z_max: float) -> tuple[float, float, float]:
-    """Bearing, dispersion drag and shaft friction of MODEL.md.
+    """Bearing, dispersion drag and shaft friction of docs/model/baseline.md.
 
     Parameters
     ----------
@@ -153,7 +153,7 @@ def soil_forces(k: _Coefficients, z: float, v: float, z_max: float) -> tuple[flo
 
 
 def limiter_force(k: _Coefficients, c: float, c_max: float) -> tuple[float, float]:
-    """Load-limiter force of MODEL.md, with the hard stop and the payload guard.
+    """Load-limiter force of docs/model/baseline.md, with the hard stop and the payload guard.
 
     Parameters
     ----------
@@ -311,7 +311,7 @@ def solve_impact_scipy(
     t_end: float | None = None,
     n_dense: int = 20000,
 ) -> dict:
-    """Solve one impact of the MODEL.md baseline with :func:`scipy.integrate.solve_ivp`.
+    """Solve one impact of the docs/model/baseline.md baseline with :func:`scipy.integrate.solve_ivp`.
 
     Parameters
     ----------

@@ -4,7 +4,7 @@ The baseline idealises the penetrator as a cylinder of full area ``pi r^2`` from
 contact (Feldmann et al., section 2.1).  The real nose is a tangent ogive (paper Table 1,
 Fig. 2: ``L_n = 280 mm``, ``R_n = 442 mm``), whose cross-section at a distance ``x`` behind
 the tip has radius ``rho(x) = sqrt(R_n^2 - (L_n - x)^2) - (R_n - r)``.  With this effect the
-drag and the bearing act on ``A(z) = pi rho(min(z, L_n))^2`` (MODEL.md, "Where effects plug
+drag and the bearing act on ``A(z) = pi rho(min(z, L_n))^2`` (docs/model/baseline.md §6, "Where effects plug
 in"): the bearing keeps its algebraic form with ``f_ms = Cms rho g A(z)``.
 
 No parameters: the geometry comes from the probe (``nose_length_m``, ``ogive_radius_m``).
