@@ -6,6 +6,7 @@ import textwrap
 import pytest
 
 import penrisk
+import penrisk.cli
 from penrisk.effects.registry import EffectError, get_effect
 from penrisk.effects.user import load_effects_file
 from penrisk.presets import LAB, MARS_DEM, MML, WF34
@@ -74,6 +75,7 @@ def test_theta_of_the_wrong_length_is_refused():
 DURICRUST = '''
 import math
 import penrisk
+import penrisk.cli
 
 @penrisk.effect(name="duricrust", params={"F0": (500.0, 0.0, 5e4), "h": (0.05, 0.005, 0.5)})
 def duricrust(z, v, theta):
@@ -188,3 +190,11 @@ def test_a_user_effect_that_does_not_compile_is_pointed_to_by_line(tmp_path):
     text = str(err.value)
     assert "line 8: return float(len(os.listdir('.'))) + x" in text
     assert "listdir" in text and "Failed in nopython" not in text and "\x1b[" not in text
+
+
+def test_an_effect_file_that_is_no_python_file_is_a_named_error(tmp_path):
+    toml = tmp_path / "model.toml"
+    toml.write_text("x = 1\n")
+    with pytest.raises(EffectError, match="is not a Python file.*--model"):
+        load_effects_file(toml)
+    assert penrisk.cli.main(["compare", "paper-table5", "--effect-file", str(toml)]) == 2

@@ -316,7 +316,7 @@ def test_batch_equals_single_impacts():
 # ---------------------------------------------------------------- step check, divergence
 
 def test_too_large_step_is_refused_with_the_term_and_a_step():
-    with pytest.raises(StepSizeError, match=r"hard stop .*Use dt <= .* s \(--set solver.dt_s="):
+    with pytest.raises(StepSizeError, match=r"(?s)hard stop .*Use dt <= .* s \(--set solver.dt_s="):
         penrisk.simulate(_impact(dt=2e-3), trace=False)
 
 
@@ -344,3 +344,24 @@ def test_lab_probe_does_not_crush_at_drop_test_speeds():
     out = penrisk.simulate_batch({"v0_mps": [3.1, 4.3, 6.2, 9.6]}, base=_impact())
     assert np.all(out["crush_mm"] == 0.0)
     assert np.all(np.diff(out["depth_m"]) > 0)  # deeper when faster
+
+
+def test_a_runaway_state_is_flagged_and_never_hangs_the_pulse_histogram():
+    # A non-finite payload level once doubled the histogram's range forever (top *= 2
+    # never passes inf), so a campaign sample that ran away hung the whole run.
+    import subprocess
+    import sys
+
+    from penrisk.core.kernel import _pulse_add
+
+    hist = np.zeros(8)
+    assert _pulse_add.py_func(hist, 1.0, np.inf, 1e-5) == 1.0
+    assert _pulse_add.py_func(hist, 1.0, np.nan, 1e-5) == 1.0 and not hist.any()
+    code = ("import penrisk, warnings; warnings.simplefilter('ignore')\n"
+            "from penrisk.presets import LAB, WF34\n"
+            "out = penrisk.simulate_batch({'Cms': [20.0, 1e300]}, "
+            "base=penrisk.Impact(LAB, WF34, 5.0))\n"
+            "print(out['diverged'].values.tolist())")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, check=True)
+    assert done.stdout.strip() == "[False, True]"

@@ -280,7 +280,11 @@ def _pulse_bin(s_mid, top):
 @jit
 def _pulse_add(hist, top, s_mid, h):
     """Add ``h`` at level ``s_mid`` to the level histogram ``hist``, first doubling its
-    range as often as the level needs; returns its new top."""
+    range as often as the level needs; returns its new top.  A level that is not finite
+    belongs to a state that ran away (flagged ``diverged``): it is not counted, and the
+    doubling, which would never reach it, is not tried."""
+    if not s_mid < math.inf:
+        return top
     while s_mid >= top:
         _pulse_merge(hist)
         top *= 2.0

@@ -68,6 +68,10 @@ def load_effects_file(path: str | Path) -> list[Effect]:
     path = Path(path).resolve()
     if not path.is_file():
         raise EffectError(f"effect file {path} does not exist")
+    if path.suffix != ".py":
+        raise EffectError(f"effect file {path} is not a Python file: an effect file is a .py "
+                          "file declaring @penrisk.effect functions (a calibrated model "
+                          "file .toml goes to --model)")
     module = _import_file(path)
     effects = [v for v in vars(module).values() if isinstance(v, Effect)]
     if not effects:
