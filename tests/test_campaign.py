@@ -89,7 +89,10 @@ def test_shipped_table5_reads():
     assert (ds["k_ll_Npm"] == LAB.limiter.k_ll_Npm).all()
     assert (ds["stroke_mm"] == 86.4).all() and (ds["body_length_m"] == 0.88).all()
     for var in ds.variables:
-        assert "units" in ds[var].attrs and "long_name" in ds[var].attrs, var
+        a = ds[var].attrs
+        # text has no units, a flag carries flag_values (CF)
+        text = ds[var].dtype.kind in "USO"
+        assert ("units" in a or "flag_values" in a or text) and "long_name" in a, var
     assert ds.attrs["campaign_name"] == "paper-table5"
 
 
@@ -215,7 +218,7 @@ def test_unknown_soil(tmp_path):
 def test_non_numeric(tmp_path):
     msg = error_of(make(tmp_path, tests=set_cell(TESTS, 1, "v0_mps", "fast")))
     assert ("tests.csv row 1 (test_id 'T01'), column 'v0_mps': value 'fast' is not a number; "
-            "it must be a positive number [m/s]") in msg
+            "it must be a positive number [m s-1]") in msg
     msg = error_of(make(tmp_path, tests=set_cell(TESTS, 3, "depth_m", "N/A"), name="b"))
     assert "column 'depth_m': value 'N/A' is not a number" in msg
     assert "leave the cell empty if it was not measured" in msg
@@ -224,12 +227,12 @@ def test_non_numeric(tmp_path):
 @pytest.mark.parametrize("file, row, column, value, expected", [
     ("tests", 3, "m_prim_kg", "-2", "must be a positive number [kg]"),
     ("tests", 3, "m_payload_kg", "0", "must be a positive number [kg]"),
-    ("tests", 3, "v0_mps", "0", "must be a positive number [m/s]"),
+    ("tests", 3, "v0_mps", "0", "must be a positive number [m s-1]"),
     ("tests", 3, "f_lim_N", "-1", "must be a positive number [N] or 'none' for no limiter"),
     ("tests", 3, "depth_m_sigma", "-0.01", "must be a positive number [m]"),
     ("tests", 3, "depth_m", "-0.1", "must be a non-negative number [m]"),
     ("soils", 1, "nu", "0.5", "must be a number in [0, 0.5) [-]"),
-    ("soils", 1, "rho_kgm3", "0", "must be a positive number [kg/m^3]"),
+    ("soils", 1, "rho_kgm3", "0", "must be a positive number [kg m-3]"),
     ("soils", 1, "E_Pa", "-15e6", "must be a positive number [Pa]"),
     ("soils", 1, "mu", "-0.1", "must be a non-negative number [-]"),
     ("soils", 1, "phi_deg", "95", "must be a number in [0, 90) [deg]"),

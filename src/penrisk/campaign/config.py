@@ -229,9 +229,45 @@ class CampaignConfig:
                                    seed=self.seed if seed is None else seed)
 
 
+def shipped_campaign_names() -> list[str]:
+    """Names of the campaign configs shipped with penrisk (``penrisk run NAME``)."""
+    import importlib.resources
+    root = importlib.resources.files("penrisk") / "data" / "campaigns"
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def shipped_campaign_path(name: str) -> Path:
+    """The config file of the shipped campaign ``name`` (package data, so an installed
+    wheel runs ``penrisk run mml_mars_reference`` as a checkout runs the file)."""
+    import importlib.resources
+    path = Path(str(importlib.resources.files("penrisk") / "data" / "campaigns" / f"{name}.toml"))
+    if not path.is_file():
+        names = shipped_campaign_names()
+        raise CampaignConfigError(f"no shipped campaign {name!r}{did_you_mean(name, names)}; "
+                                  f"shipped campaigns: {', '.join(names)}")
+    return path
+
+
+def resolve_campaign(path_or_name: str | Path) -> Path:
+    """A campaign config path: the file given, or, for a bare name that is no file here
+    (no directory, no suffix), the shipped campaign of that name."""
+    path = Path(path_or_name)
+    if path.exists() or path.suffix or len(path.parts) > 1:
+        return path
+    if str(path_or_name) in shipped_campaign_names():
+        return shipped_campaign_path(str(path_or_name))
+    names = shipped_campaign_names()
+    raise CampaignConfigError(f"campaign config {str(path_or_name)!r} is neither a file nor a "
+                              f"shipped campaign{did_you_mean(str(path_or_name), names)}; "
+                              f"shipped campaigns: {', '.join(names)}")
+
+
 def load_campaign(path: str | Path, *, effects=(), effect_files=(), model_file=None,
                   values=None) -> CampaignConfig:
     """Read and validate a campaign TOML file; raise :class:`CampaignConfigError`.
+
+    ``path`` may also be the name of a shipped campaign (:func:`shipped_campaign_names`),
+    e.g. ``"mml_mars_reference"``.
 
     The keywords change the ``[model]`` table as the command line's ``--effect``,
     ``--effect-file``, ``--model`` and ``--set EFFECT.PARAM=VALUE`` do: effects and effect
@@ -240,7 +276,7 @@ def load_campaign(path: str | Path, *, effects=(), effect_files=(), model_file=N
     rows).  Paths given here are relative to the working directory.
     """
     import json
-    path = Path(path)
+    path = resolve_campaign(path)
     data = read_toml(path, CampaignConfigError, "campaign config")
     text = path.read_text()
     overrides = ""
@@ -282,10 +318,33 @@ def _require(table, key, where):
     return table[key]
 
 
-def _int(value, where, minimum):
+def _int(value, where, minimum, maximum=None):
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise CampaignConfigError(f"{where} = {value!r} must be an integer >= {minimum}")
+    if maximum is not None and value > maximum:
+        raise CampaignConfigError(f"{where} = {value!r} must be an integer <= {maximum}")
     return value
+
+
+_INT_MAX = 2**63 - 1  # samples and chunks are counted in int64
+
+
+def _text(value, where):
+    if not isinstance(value, str):
+        raise CampaignConfigError(f"{where} = {value!r} must be a string (in quotes)")
+    return value
+
+
+def _effect_file_paths(files, where):
+    """A ``[model] effect_files`` list: paths of Python files (``FILE.py``)."""
+    if isinstance(files, str) or not isinstance(files, list):
+        raise CampaignConfigError(f"{where} = {files!r} must be a list of paths, "
+                                  "e.g. [\"crust.py\"]")
+    for f in files:
+        if not isinstance(f, str) or "\0" in f or not f.endswith(".py"):
+            raise CampaignConfigError(f"{where}: {f!r} is not the path of a Python file "
+                                      "(FILE.py) declaring @penrisk.effect functions")
+    return files
 
 
 def _bool(value, where):
@@ -296,13 +355,37 @@ def _bool(value, where):
 
 
 def _num(value, where):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
         raise CampaignConfigError(f"{where} = {value!r} must be a finite number")
     return float(value)
 
 
+def _finite(value) -> bool:
+    """``math.isfinite`` that is False (not OverflowError) for an int beyond a float."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def _parse_distribution(spec, where):
+    """:func:`parse_distribution`, refusing a ``dist`` that is not a name (a table, a list)."""
+    if isinstance(spec, dict) and not isinstance(spec.get("dist", ""), str):
+        from penrisk.campaign.distributions import KINDS
+        raise CampaignConfigError(f"{where}: dist = {spec['dist']!r} must be the name of a "
+                                  f"distribution: one of {', '.join(KINDS)}")
+    values = list(spec.values()) if isinstance(spec, dict) else [spec]
+    for v in values:
+        if isinstance(v, int) and not isinstance(v, bool) and not _finite(v):
+            raise CampaignConfigError(f"{where} = {spec!r}: {v} is too large for a number "
+                                      "(the largest is about 1.8e308)")
+    return parse_distribution(spec, where)
+
+
 def _dist(spec, name, where):
-    d = parse_distribution(spec, where)
+    d = _parse_distribution(spec, where)
+    if d.is_fixed and not math.isfinite(d.params["value"]):
+        raise CampaignConfigError(f"{where} = {spec!r} must be a finite number")
     lo, hi = support(d)
     low, high, _ = _RANGES.get(name, (0.0, math.inf, False))
     positive = name not in _RANGES
@@ -318,22 +401,24 @@ def _parse(path: Path, text: str, data: dict, overrides: str = "") -> CampaignCo
     _keys(data, TOP_KEYS, "top level")
     camp = data.get("campaign", {})
     _keys(camp, CAMPAIGN_KEYS, "campaign")
-    name = str(camp.get("name", path.stem))
-    samples = _int(_require(camp, "samples", "campaign"), "campaign.samples", 1)
+    name = _text(camp.get("name", path.stem), "campaign.name")
+    _text(camp.get("description", ""), "campaign.description")
+    samples = _int(_require(camp, "samples", "campaign"), "campaign.samples", 1, _INT_MAX)
     seed = _int(_require(camp, "seed", "campaign"), "campaign.seed", 0)
     sampler = camp.get("sampler", "random")
     if sampler not in SAMPLERS:
         raise CampaignConfigError(f"campaign.sampler = {sampler!r}{did_you_mean(str(sampler), SAMPLERS)}"
                                   f"; one of {', '.join(SAMPLERS)}")
-    chunk_size = _int(camp.get("chunk_size", 10000), "campaign.chunk_size", 1)
-    replicates = _int(camp.get("replicates", 16), "campaign.replicates", 2)
+    chunk_size = _int(camp.get("chunk_size", 10000), "campaign.chunk_size", 1, _INT_MAX)
+    replicates = _int(camp.get("replicates", 16), "campaign.replicates", 2, _INT_MAX)
     rock_min = _num(camp.get("rock_min_diameter_m", 0.05), "campaign.rock_min_diameter_m")
 
     # ---- probe, limiter, impact, solver: fixed values and distributions
-    probe_t = dict(data.get("probe", {}))
+    probe_t = data.get("probe", {})
     _keys(probe_t, ("preset", "limiter") + PROBE_KEYS, "probe")
+    probe_t = dict(probe_t)
     preset = probe_t.pop("preset", "lab")
-    if preset not in PROBES:
+    if not isinstance(preset, str) or preset not in PROBES:
         raise CampaignConfigError(f"probe.preset = {preset!r}{did_you_mean(str(preset), PROBES)}; "
                                   f"shipped probes: {', '.join(PROBES)}")
     probe = PROBES[preset]
@@ -361,6 +446,7 @@ def _parse(path: Path, text: str, data: dict, overrides: str = "") -> CampaignCo
     solver = Solver(**{k.split(".")[1]: inputs.pop(k).params["value"]
                        for k in ("solver.dt_s", "solver.t_max_s", "solver.depth_tol_m")
                        if k in inputs and inputs[k].is_fixed})
+    solver.validate("solver")
     if "impact.v0_mps" not in inputs:
         raise CampaignConfigError("missing key impact.v0_mps (a number or a distribution)")
 
@@ -384,6 +470,9 @@ def _parse(path: Path, text: str, data: dict, overrides: str = "") -> CampaignCo
 
     # ---- soil classes
     soils_t = _require(data, "soils", "top level") if "soils" in data else None
+    if soils_t and not isinstance(soils_t, dict):
+        raise CampaignConfigError(f"[soils] must be a table of soil classes [soils.NAME], got "
+                                  f"{soils_t!r}")
     if not soils_t:
         raise CampaignConfigError("missing table [soils.NAME]: define at least one soil class")
     effects, file_values, depends, model_file = _model_effects(data.get("model", {}), path)
@@ -402,6 +491,9 @@ def _parse(path: Path, text: str, data: dict, overrides: str = "") -> CampaignCo
 
     # ---- terrains
     terr_t = data.get("terrains")
+    if terr_t and not isinstance(terr_t, dict):
+        raise CampaignConfigError(f"[terrains] must be a table of terrains [terrains.NAME], got "
+                                  f"{terr_t!r}")
     if not terr_t:
         raise CampaignConfigError("missing table [terrains.NAME]: define at least one terrain")
     terrains = {}
@@ -436,11 +528,15 @@ def _parse(path: Path, text: str, data: dict, overrides: str = "") -> CampaignCo
             raise CampaignConfigError(f"{where}.rock_abundance = {k:g} must be in [0, 1) "
                                       "(fraction of area covered by rocks)")
         terrains[tname] = Terrain(tname, {s: w / total for s, w in weights.items()}, k,
-                                  str(t.get("description", "")))
+                                  _text(t.get("description", ""), f"{where}.description"))
 
     # ---- design grid
     design = {}
-    for k, values in data.get("design", {}).items():
+    design_t = data.get("design", {})
+    if not isinstance(design_t, dict):
+        raise CampaignConfigError(f"[design] must be a table of \"section.key\" = [values], got "
+                                  f"{design_t!r}")
+    for k, values in design_t.items():
         valid = [f"probe.{x}" for x in PROBE_KEYS] + [f"limiter.{x}" for x in LIMITER_KEYS] + \
                 [f"impact.{x}" for x in IMPACT_KEYS if x != "v0_mps"]
         if k not in valid:
@@ -449,6 +545,9 @@ def _parse(path: Path, text: str, data: dict, overrides: str = "") -> CampaignCo
         if not isinstance(values, list) or not values:
             raise CampaignConfigError(f"design.{k} must be a non-empty list of numbers")
         for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise CampaignConfigError(f"design.{k} = {values!r} must be a non-empty list of "
+                                          f"numbers; {v!r} is not a number")
             _dist(v, k.split(".")[1], f"design.{k}")
         if k in inputs:
             raise CampaignConfigError(f"design.{k} is also set in [{k.split('.')[0]}]: give it in one place")
@@ -503,10 +602,7 @@ def _model_effects(table, path: Path):
         raise CampaignConfigError(f"model.effects = {names!r} must be a list of effect names, "
                                   "e.g. [\"depth_hardening\"]")
     effects += [get_effect(n) for n in names]
-    files = table.get("effect_files", [])
-    if isinstance(files, str) or not isinstance(files, list):
-        raise CampaignConfigError(f"model.effect_files = {files!r} must be a list of paths, "
-                                  "e.g. [\"crust.py\"]")
+    files = _effect_file_paths(table.get("effect_files", []), "model.effect_files")
     for f in files:
         fpath = (path.parent / str(f)).resolve()
         effects += load_effects_file(fpath)
@@ -535,7 +631,7 @@ def _effect_dists(model: Model, raw: dict, where: str) -> dict[str, Distribution
     for key, spec in raw.items():
         if key not in bounds:
             raise CampaignConfigError(f"{where}.{key}: {model.unknown_parameter_message(key)}")
-        d = parse_distribution(spec, f"{where}.{key}")
+        d = _parse_distribution(spec, f"{where}.{key}")
         lo, hi = bounds[key]
         if d.is_fixed:
             try:
@@ -585,7 +681,7 @@ def _soil_class(name: str, t: dict, path: Path, model_file=None):
     if preset is None:
         raise CampaignConfigError(f"missing key {where}.preset (one of {', '.join(SOILS)}), or "
                                   f"give {where}.prior = \"FILE.toml\" from calibrate --export-prior")
-    if preset not in SOILS:
+    if not isinstance(preset, str) or preset not in SOILS:
         raise CampaignConfigError(f"{where}.preset = {preset!r}{did_you_mean(str(preset), SOILS)}; "
                                   f"shipped soils: {', '.join(SOILS)}")
     dists = {k: _dist(v, k, f"{where}.{k}") for k, v in t.items() if k in SOIL_KEYS}
@@ -616,9 +712,18 @@ def _prior_class(name: str, prior_path: Path, where: str):
             cov = np.asarray(prior["cov"], dtype=float)
             space = tuple(str(x) for x in prior["space"])
             bounds = tuple((float(a), float(b)) for a, b in zip(prior["lower"], prior["upper"]))
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise CampaignConfigError(f"{where}.prior: {prior_path} lacks [soil] or [prior] with params, "
                                   f"space, lower, upper, mean and cov ({exc})") from None
+    if not isinstance(soil_t, dict):
+        raise CampaignConfigError(f"{where}.prior: {prior_path}: [soil] must be a table of the "
+                                  f"soil's fields, got {soil_t!r}")
+    if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+        raise CampaignConfigError(f"{where}.prior: {prior_path}: mean and cov must be finite "
+                                  "numbers")
+    if not all(a < b for a, b in bounds):
+        raise CampaignConfigError(f"{where}.prior: {prior_path}: each lower must be below its "
+                                  f"upper, got {[list(b) for b in bounds]}")
     n = len(params)
     if mean.shape != (n,) or cov.shape != (n, n) or len(space) != n or len(bounds) != n:
         raise CampaignConfigError(f"{where}.prior: {prior_path}: mean, space, lower and upper must "
@@ -626,6 +731,14 @@ def _prior_class(name: str, prior_path: Path, where: str):
     if any(sp not in ("log", "linear") for sp in space):
         raise CampaignConfigError(f"{where}.prior: {prior_path}: each space is \"log\" or \"linear\"")
     mtab = d.get("model", {})
+    if not isinstance(mtab, dict) or not all(
+            isinstance(v, list) and all(isinstance(x, str) for x in v)
+            for v in (mtab.get("effects", []), mtab.get("effect_files", []))):
+        raise CampaignConfigError(f"{where}.prior: {prior_path}: [model] must be a table with "
+                                  "effects and effect_files lists of names and paths, got "
+                                  f"{mtab!r}")
+    _effect_file_paths(mtab.get("effect_files", []), f"{where}.prior: {prior_path}: "
+                       "model.effect_files")
     try:
         effects = load_effect_files(mtab.get("effect_files", []), prior_path.parent,
                                     f"{where}.prior {prior_path}")
@@ -644,15 +757,19 @@ def _prior_class(name: str, prior_path: Path, where: str):
         raise CampaignConfigError(f"{where}.prior: {prior_path}: its covariance is not positive "
                                   "definite") from None
     fields = {k: soil_t[k] for k in soil_t if k in SOIL_KEYS}
-    centre = {p: (math.exp(m) if sp == "log" else b[0] + m * (b[1] - b[0]))
-              for p, m, sp, b in zip(params, mean, space, bounds)}
+    try:
+        centre = {p: (math.exp(m) if sp == "log" else b[0] + m * (b[1] - b[0]))
+                  for p, m, sp, b in zip(params, mean, space, bounds)}
+    except OverflowError:
+        raise CampaignConfigError(f"{where}.prior: {prior_path}: mean {mean.tolist()} is out "
+                                  "of range (exp of it overflows)") from None
     try:
         base = Soil(name=name, Cd=float(centre["Cd"]) if "Cd" in params else float(fields.pop("Cd")),
                     Cms=float(centre["Cms"]) if "Cms" in params else float(fields.pop("Cms")),
                     **{k: float(v) for k, v in fields.items() if k not in ("Cd", "Cms")},
                     source=f"calibrated prior {prior_path}")
         base.validate(where)
-    except (TypeError, KeyError, ValueError) as exc:
+    except (TypeError, KeyError, ValueError, OverflowError) as exc:
         raise CampaignConfigError(f"{where}.prior: {prior_path}: [soil] {exc}") from None
     return SoilClass(name, base, {}, params, mean, chol, str(prior_path), space, bounds), effects
 

@@ -21,8 +21,19 @@ A campaign directory holds
     ``cohesion_Pa`` (default 0), ``Cd``, ``Cms``, ``notes``. A soil without ``Cd``/``Cms``
     can be read (they become NaN) but :func:`drop_test_impacts` refuses to simulate it.
 ``series/<test_id>.csv`` (optional)
-    A time series: ``t_s`` (required, strictly increasing, 0 at impact) and any of
-    ``payload_g``, ``nose_g`` (positive for deceleration), ``depth_m``.
+    A time series: ``t_s`` (required, strictly increasing, in seconds, 0 at impact) and any
+    of ``payload_g``, ``nose_g`` (positive for deceleration), ``depth_m``. ``t_s = 0`` is
+    the instant the nose touches the surface (MODEL.md, "Frame and state"); samples before it
+    have ``t_s < 0``. So that an offset or a millisecond time axis cannot shift a fit
+    silently, the first sample must be no later than one sample spacing (the median
+    spacing, plus :data:`SERIES_T0_TOL_S` round-off) after the impact, the last one at or
+    after it, and no later than :data:`SERIES_T_END_MAX_S` (10 s) after it. Penetrations
+    stop within a fraction of a second (lab drops at 3-10 m/s in about 0.1-0.3 s, a probe
+    at 40-60 m/s in a few tens of ms; the kernel gives up at ``t_max`` = 2 s), and a
+    record a few seconds long (a fixed-length acquisition, or the 2.01 s a timed-out
+    :func:`~penrisk.calibration.synthetic.synthetic_campaign` test writes) is still usable,
+    as the bodies rest after the stop; but the same record of any penetration (10 ms or
+    more) written in milliseconds ends beyond 10 "s".
 
 :func:`read_drop_tests` validates everything (columns, values, cross references) before it
 returns; every problem found is reported at once in one :class:`DropTestError`, each
@@ -36,7 +47,10 @@ from penrisk.errors import InputError
 import csv
 import importlib.resources
 import math
+import os
 import pathlib
+import secrets
+import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -44,6 +58,8 @@ import numpy as np
 import xarray as xr
 
 from penrisk._util import did_you_mean
+from penrisk.core.quantities import dataset_attrs, flag_attrs
+from penrisk.core.relations import follows_jaky, jaky_k0
 from penrisk.parameters import G_EARTH, Impact, LoadLimiter, ParameterError, Probe, Soil, Solver
 from penrisk.presets.probes import LAB
 
@@ -60,6 +76,13 @@ MEASURED = ("depth_m", "payload_peak_g", "nose_peak_g", "crush_mm")
 
 SERIES_SIGNALS = ("payload_g", "nose_g", "depth_m")
 """The signal columns a ``series/<test_id>.csv`` may hold besides ``t_s``."""
+
+SERIES_T0_TOL_S = 1e-9
+"""Round-off allowed on top of one sample spacing for the first ``t_s`` of a series [s]."""
+
+SERIES_T_END_MAX_S = 10.0
+"""The latest last ``t_s`` of a series [s]: five times the kernel's default ``t_max`` (2 s,
+and every penetration stops long before it); a later one is almost surely milliseconds."""
 
 
 class DropTestError(InputError):
@@ -113,14 +136,14 @@ def _ok(check: str, x: float) -> bool:
 _TEST_COLUMNS: tuple[_Column, ...] = (
     _Column("test_id", "text", "", "drop test identifier", required=True),
     _Column("soil", "text", "", "soil name (a row of soils.csv)", required=True),
-    _Column("v0_mps", "number", "m/s", "impact velocity", "positive", required=True),
+    _Column("v0_mps", "number", "m s-1", "impact velocity", "positive", required=True),
     _Column("m_prim_kg", "number", "kg", "primary structure mass", "positive", required=True),
     _Column("m_payload_kg", "number", "kg", "payload mass", "positive", required=True),
     _Column("f_lim_N", "f_lim", "N", "load limiter crush force (NaN: no limiter)", "positive",
             required=True),
-    _Column("gravity_mps2", "number", "m/s^2", "local gravity", "non_negative",
+    _Column("gravity_mps2", "number", "m s-2", "local gravity", "non_negative",
             default=G_EARTH),
-    _Column("k_ll_Npm", "number", "N/m", "load limiter elastic stiffness", "positive",
+    _Column("k_ll_Npm", "number", "N m-1", "load limiter elastic stiffness", "positive",
             default=LAB.limiter.k_ll_Npm),
     _Column("stroke_mm", "number", "mm", "load limiter usable crush stroke", "non_negative",
             default=round(LAB.limiter.stroke_m * 1e3, 9)),
@@ -136,9 +159,9 @@ _TEST_COLUMNS: tuple[_Column, ...] = (
             "positive"),
     _Column("depth_m", "number", "m", "measured penetration depth (at rest)",
             "non_negative", measured=True),
-    _Column("payload_peak_g", "number", "g0", "measured peak payload deceleration",
+    _Column("payload_peak_g", "number", "1", "measured peak payload deceleration in units of standard gravity",
             "non_negative", measured=True),
-    _Column("nose_peak_g", "number", "g0", "measured peak nose deceleration",
+    _Column("nose_peak_g", "number", "1", "measured peak nose deceleration in units of standard gravity",
             "non_negative", measured=True),
     _Column("crush_mm", "number", "mm", "measured load limiter crushed length",
             "non_negative", measured=True),
@@ -164,12 +187,12 @@ _TEST_BY_NAME = {c.name: c for c in TEST_COLUMNS}
 
 SOIL_COLUMNS: tuple[_Column, ...] = (
     _Column("soil", "text", "", "soil name", required=True),
-    _Column("rho_kgm3", "number", "kg/m^3", "soil bulk density", "positive", required=True),
+    _Column("rho_kgm3", "number", "kg m-3", "soil bulk density", "positive", required=True),
     _Column("E_Pa", "number", "Pa", "soil elastic modulus E_s", "positive", required=True),
     _Column("nu", "number", "1", "soil Poisson ratio", "nu", required=True),
     _Column("mu", "number", "1", "penetrator-soil wall friction coefficient", "non_negative",
             required=True),
-    _Column("phi_deg", "number", "deg", "soil friction angle (NaN: not given)", "phi"),
+    _Column("phi_deg", "number", "degree", "soil friction angle (NaN: not given)", "phi"),
     _Column("K0", "number", "1", "lateral earth pressure coefficient at rest (given, or "
             "1 - sin(phi), Jaky)", "non_negative"),
     _Column("S_number", "number", "1", "Young's soil penetrability number S (NaN: unknown)",
@@ -185,8 +208,8 @@ _SOIL_BY_NAME = {c.name: c for c in SOIL_COLUMNS}
 
 SERIES_COLUMNS: tuple[_Column, ...] = (
     _Column("t_s", "number", "s", "time since impact", "finite", required=True),
-    _Column("payload_g", "number", "g0", "payload deceleration", "finite"),
-    _Column("nose_g", "number", "g0", "nose deceleration", "finite"),
+    _Column("payload_g", "number", "1", "payload deceleration in units of standard gravity", "finite"),
+    _Column("nose_g", "number", "1", "nose deceleration in units of standard gravity", "finite"),
     _Column("depth_m", "number", "m", "nose tip depth", "finite"),
 )
 _SERIES_BY_NAME = {c.name: c for c in SERIES_COLUMNS}
@@ -225,6 +248,13 @@ def _read_csv(path: pathlib.Path, problems: list[str], what: str) -> _Table | No
     header = [h.strip() for h in raw_rows[0]]
     while header and header[-1] == "":  # a trailing comma in the header
         header.pop()
+    if len(header) == 1:  # a spreadsheet's other "CSV": the whole header is one cell
+        for sep, word in ((";", ";-separated"), ("\t", "tab-separated")):
+            if sep in header[0]:
+                problems.append(f"{path} looks {word}: penrisk reads comma-separated CSV "
+                                f"(header {header[0]!r}); save it with ',' between the cells "
+                                f"and '.' as the decimal point")
+                return None
     rows = []
     for n, cells in enumerate(raw_rows[1:], start=1):
         cells = [c.strip() for c in cells]
@@ -410,7 +440,7 @@ def _soil_k0(row: Mapping) -> float:
         return k0
     if phi is None or math.isnan(phi):
         return math.nan
-    return 1.0 - math.sin(math.radians(phi))
+    return jaky_k0(phi)
 
 
 def _none_if_nan(x: float) -> float | None:
@@ -505,14 +535,55 @@ def _parse_series(directory: pathlib.Path, test_ids: Sequence[str],
                                 f"not above the previous row's t_s {t[i - 1]!r}; t_s must "
                                 f"increase strictly [s]")
         if len(problems) == n_before:
+            _check_time_axis(table, where, t, problems)
+        if len(problems) == n_before:
             out[tid] = {name: np.array(v, dtype=np.float64) for name, v in values.items()}
     return out
+
+
+def _check_time_axis(table: _Table, where: list[str], t: list[float],
+                     problems: list[str]) -> None:
+    """``t_s`` (parsed, strictly increasing) must have t = 0 at the impact, in seconds."""
+    j = table.column("t_s")
+    spacing = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    if t[0] > spacing + SERIES_T0_TOL_S:
+        problems.append(
+            f"{where[0]}, column 't_s': value {table.rows[0][1][j]!r} is the first sample, "
+            f"{t[0]:g} s after the impact and more than one sample spacing ({spacing:g} s) "
+            f"from it; t_s = 0 is the impact (the nose touching the surface), so the series "
+            f"must start at or before t_s = 0 (samples before it have t_s < 0): subtract "
+            f"the impact time from t_s")
+    elif t[-1] < 0.0:
+        problems.append(
+            f"{where[-1]}, column 't_s': value {table.rows[-1][1][j]!r} is the last sample: "
+            f"the series ends before the impact (t_s = 0 is the impact; samples after it "
+            f"have t_s > 0)")
+    if t[-1] > SERIES_T_END_MAX_S:
+        problems.append(
+            f"{where[-1]}, column 't_s': value {table.rows[-1][1][j]!r} is the last sample, "
+            f"{t[-1]:g} s after the impact: far longer than any penetration (they stop within "
+            f"a second; at most {SERIES_T_END_MAX_S:g} s of record are read): is t_s in "
+            f"milliseconds? t_s is in seconds [s]; convert it, or trim the record")
 
 
 # --------------------------------------------------------------------------- read
 
 def _attrs(col: _Column) -> dict[str, str]:
+    if not col.units:  # text: CF gives strings no units
+        return {"long_name": col.long_name}
     return {"units": col.units, "long_name": col.long_name}
+
+
+def _version() -> str:
+    from penrisk import __version__
+    return __version__
+
+
+def as_drop_tests(ds_or_path) -> xr.Dataset:
+    """``ds_or_path`` as a drop-test dataset: read from its directory, or as it is."""
+    if isinstance(ds_or_path, xr.Dataset):
+        return ds_or_path
+    return read_drop_tests(ds_or_path)
 
 
 def read_drop_tests(path) -> xr.Dataset:
@@ -579,14 +650,14 @@ def _build_dataset(path, keys, values, soils, series) -> xr.Dataset:
         data[col.name] = ("test", np.array(values[col.name], dtype=dtype), _attrs(col))
         if col.name == "f_lim_N":
             data["has_limiter"] = ("test", np.array(values["has_limiter"], dtype=bool),
-                                   {"units": "", "long_name": "the test had a load limiter "
-                                    "(False: rigid payload, f_lim_N is NaN)"})
+                                   flag_attrs("the test had a load limiter "
+                                              "(False: rigid payload, f_lim_N is NaN)"))
     for col in SOIL_COLUMNS:
         if col.name == "soil":
             continue
         if col.name == "notes":
             arr = np.array([soils[s]["notes"] for s in values["soil"]], dtype=str)
-            data["soil_notes"] = ("test", arr, {"units": "", "long_name": "soil notes"})
+            data["soil_notes"] = ("test", arr, {"long_name": "soil notes"})
             continue
         getter = _soil_k0 if col.name == "K0" else (lambda row, c=col.name: row[c])
         arr = np.array([getter(soils[s]) for s in values["soil"]], dtype=np.float64)
@@ -594,8 +665,7 @@ def _build_dataset(path, keys, values, soils, series) -> xr.Dataset:
 
     n_time = max((len(s["t_s"]) for s in series.values()), default=0)
     data["has_series"] = ("test", np.array([k in series for k in keys], dtype=bool),
-                          {"units": "", "long_name": f"the test has a {SERIES_DIR}/<test_id>.csv "
-                           "time series"})
+                          flag_attrs(f"the test has a {SERIES_DIR}/<test_id>.csv time series"))
     for col in SERIES_COLUMNS:
         arr = np.full((n_test, n_time), np.nan)
         for i, k in enumerate(keys):
@@ -610,7 +680,10 @@ def _build_dataset(path, keys, values, soils, series) -> xr.Dataset:
     ds = xr.Dataset(
         data_vars=data,
         coords={"test_id": ("test", np.array(keys, dtype=str), test_id_attrs)},
-        attrs={"campaign_path": str(path.resolve()), "campaign_name": path.resolve().name,
+        attrs={**dataset_attrs(f"penrisk drop-test set {path.resolve().name}",
+                               f"drop tests read by penrisk {_version()}",
+                               history=f"read from {path.resolve()}"),
+               "campaign_path": str(path.resolve()), "campaign_name": path.resolve().name,
                "format": f"penrisk drop-test campaign ({TESTS_CSV}, {SOILS_CSV}, "
                          f"{SERIES_DIR}/<test_id>.csv)"},
     )
@@ -792,7 +865,7 @@ def _rows_from_dataset(ds: xr.Dataset):
             else:
                 row[col.name] = float(ds[f"soil_{col.name}"].values[i])
         phi = row["phi_deg"]
-        if not math.isnan(phi) and row["K0"] == 1.0 - math.sin(math.radians(phi)):
+        if follows_jaky(row["K0"], phi, tol=0.0):
             row["K0"] = math.nan  # computed from phi, not given: keep it so on re-reading
         soils[name] = row
     series: dict[str, dict[str, np.ndarray]] = {}
@@ -829,7 +902,10 @@ def write_drop_tests(ds_or_table, path, *, soils: Mapping[str, Soil] | None = No
     soils : mapping of str to Soil, optional
         Write these soils to ``soils.csv`` instead of the dataset's or table's own.
     overwrite : bool
-        Replace an existing campaign there (its ``series/*.csv`` are deleted first).
+        Replace an existing campaign there. The new set is written to a temporary sibling
+        directory and validated there first; only a valid set replaces the old
+        ``tests.csv``, ``soils.csv`` and ``series/*.csv`` (other files in the directory
+        stay), so an invalid one raises and leaves the old campaign untouched.
 
     Returns
     -------
@@ -867,21 +943,65 @@ def write_drop_tests(ds_or_table, path, *, soils: Mapping[str, Soil] | None = No
         found = ", ".join(p.name for p in existing + old_series)
         raise DropTestError(f"{path}: already holds a campaign ({found}); pass "
                             f"overwrite=True to replace it")
-    path.mkdir(parents=True, exist_ok=True)
-    for p in old_series:
-        p.unlink()
+    if path.exists() and not path.is_dir():
+        raise DropTestError(f"{path}: exists and is not a directory; a campaign is a directory "
+                            f"({TESTS_CSV}, {SOILS_CSV}, {SERIES_DIR}/)")
+    if series and series_dir.exists() and not series_dir.is_dir():
+        raise DropTestError(f"{series_dir}: is not a directory; {SERIES_DIR}/ must be a "
+                            f"directory of <test_id>.csv files")
+    # Write the new set into a temporary sibling and validate it there; only a valid set
+    # replaces the old one, so a bad table leaves the old campaign (and the disk) untouched.
+    created = path.parent
+    while not created.parent.exists() and created.parent != created:
+        created = created.parent
+    created = None if created.exists() else created  # the topmost directory made here
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp"
+    try:
+        tmp.mkdir()
+        _write_set(tmp, tests, soil_rows, series)
+        try:
+            read_drop_tests(tmp)
+        except DropTestError as exc:
+            raise DropTestError([p.replace(str(tmp), str(path)) for p in exc.problems]) from None
+        if not path.exists():
+            tmp.rename(path)
+        else:
+            for p in old_series:
+                p.unlink()
+            for name in (TESTS_CSV, SOILS_CSV):
+                os.replace(tmp / name, path / name)
+            if (tmp / SERIES_DIR).is_dir():
+                series_dir.mkdir(exist_ok=True)
+                for p in (tmp / SERIES_DIR).iterdir():
+                    os.replace(p, series_dir / p.name)
+    except BaseException:
+        if created is not None:
+            shutil.rmtree(created, ignore_errors=True)
+        raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    read_drop_tests(path)
+    return path
+
+
+def _write_set(path: pathlib.Path, tests, soil_rows, series) -> None:
+    """Write ``tests.csv``, ``soils.csv`` and ``series/`` into the (new) directory ``path``."""
     _write_rows(path / TESTS_CSV, tests)
     _write_rows(path / SOILS_CSV, soil_rows)
     if series:
-        series_dir.mkdir(exist_ok=True)
+        (path / SERIES_DIR).mkdir()
         for tid, cols in series.items():
-            arrays = {k: np.asarray(v, dtype=np.float64) for k, v in cols.items()}
-            n = max(len(a) for a in arrays.values())
+            try:
+                arrays = {k: np.asarray(v, dtype=np.float64).reshape(-1) for k, v in cols.items()}
+                n = max(len(a) for a in arrays.values())
+            except (TypeError, ValueError) as exc:
+                raise DropTestError(f"write_drop_tests: series {tid!r} must map column names "
+                                    f"(t_s, {', '.join(SERIES_SIGNALS)}) to 1-D arrays of "
+                                    f"numbers: {exc}") from None
             rows = [{k: (float(a[j]) if j < len(a) else None) for k, a in arrays.items()}
                     for j in range(n)]
-            _write_rows(series_dir / f"{tid}.csv", rows)
-    read_drop_tests(path)
-    return path
+            _write_rows(path / SERIES_DIR / f"{tid}.csv", rows)
 
 
 # --------------------------------------------------------------------------- shipped data
