@@ -14,6 +14,7 @@ import xarray as xr
 from penrisk.campaign import CampaignConfigError, ResumeError, load_campaign, run_campaign
 from penrisk.campaign.runner import partial_dir
 
+from cf_check import cf_problems
 from conftest import FULL
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,13 +58,16 @@ def test_result_has_units_flags_and_provenance(reference_run):
     with xr.open_dataset(out, engine="h5netcdf") as ds:
         assert ds.sizes["sample"] == N
         for name, var in ds.variables.items():
-            assert "units" in var.attrs and "long_name" in var.attrs, name
+            # a CF flag carries flag_values instead of units
+            assert ("units" in var.attrs or "flag_values" in var.attrs) and \
+                "long_name" in var.attrs, name
         for name in ("terrain", "soil_class", "failure_mode", "success", "rock_hit"):
             assert len(ds[name].attrs["flag_values"]) == len(ds[name].attrs["flag_meanings"].split())
         for name in ("impact.v0_mps", "soil.Cms", "depth_m", "payload_peak_g", "nose_peak_g",
                      "crush_mm", "bottomed", "timed_out", "t_stop_s", "exposed_length_m",
                      "rock_hit", "rock_diameter_m", "terrain", "success", "failure_mode"):
             assert name in ds.variables, name
+    assert cf_problems(out) == []
     assert attrs["seed"] == 20261212 and attrs["samples"] == N
     assert "[success]" in attrs["config_text"] and len(attrs["config_hash"]) == 64
     assert not partial_dir(out).exists()

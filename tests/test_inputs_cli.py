@@ -69,7 +69,9 @@ def test_simulate_command_prints_writes_trace_plot_and_json(tmp_path, capsys):
     assert "depth" in out and "payload peak" in out and "limiter crush" in out
     ds = xr.open_dataset(nc, engine="h5netcdf")
     for name, var in ds.variables.items():
-        assert "units" in var.attrs and "long_name" in var.attrs, name
+        # a CF flag (bottomed, timed_out, diverged) carries flag_values instead of units
+        assert ("units" in var.attrs or "flag_values" in var.attrs) and \
+            "long_name" in var.attrs, name
     direct = penrisk.simulate(build_impact("lab", "wf34", 9.6, parse_set(["limiter.f_lim_N=3310"])))
     assert float(ds.depth_m) == direct.depth_m
     assert ds.sizes["time"] == direct.trace.sizes["time"]
@@ -85,7 +87,7 @@ def test_simulate_bad_input_exits_2_with_the_message(capsys, tmp_path):
     assert main(["simulate", "--v0", "9.6", "--plot", str(tmp_path / "no" / "x.png")]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert main(["simulate", "--v0", "9.6", "--set", "solver.dt_s=1e-2"]) == 2
-    assert "too large for the" in capsys.readouterr().err
+    assert "dt is too large for" in capsys.readouterr().err
 
 
 def test_presets_command_lists_every_preset_with_source(capsys):

@@ -26,3 +26,14 @@ def read_toml(path: str | Path, error: type[Exception], what: str = "file") -> d
         return tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: not valid TOML: {exc}") from None
+
+
+def fmt_g(x, signed: bool = False) -> str:
+    """A number in 4 significant digits for a table (``-`` for None or a non-finite)."""
+    import math
+
+    import numpy as np
+
+    if x is None or not isinstance(x, (int, float, np.floating)) or not math.isfinite(x):
+        return "-"
+    return f"{x:+.4g}" if signed else f"{x:.4g}"

@@ -43,7 +43,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from penrisk.calibration.fit import CalibrationResult, _as_dataset, _g, as_model, calibrate
+from penrisk._util import fmt_g
+from penrisk.calibration.fit import CalibrationError, CalibrationResult, as_model, calibrate
+from penrisk.measurements.droptests import as_drop_tests
 from penrisk.io.files import json_safe
 from penrisk.effects.registry import LIBRARY, Effect, Model, get_effect
 
@@ -163,7 +165,7 @@ class DiagnoseResult:
                  f"{self.cv}", "",
                  f"{_base_words(b)}: score {b.score:.3g}, cross-validated {b.score_cv:.3g} "
                  f"(1 = noise level); RMSE " + ", ".join(
-                     f"{q} {_g(v)}" for q, v in b.rmse.items()), ""]
+                     f"{q} {fmt_g(v)}" for q, v in b.rmse.items()), ""]
         lines.append(f"trends of the {_base_words(b)}'s residuals (Spearman; * = significant):")
         shown = 0
         for t in self.trends["correlations"][:8]:
@@ -536,7 +538,7 @@ def diagnose(ds, extra_effects: Sequence[str | Effect] = (), cv="loo", dt_s: flo
                                  library=library, start=start, progress=progress,
                                  residual_terms=residual_terms, **calibrate_kw)
     t0 = time.perf_counter()
-    ds = _as_dataset(ds)
+    ds = as_drop_tests(ds)
     say = progress or (lambda s: None)
     base_model = as_model(base)
     if base_result is None:
@@ -558,9 +560,15 @@ def diagnose(ds, extra_effects: Sequence[str | Effect] = (), cv="loo", dt_s: flo
     effects = [e for e in effects if e.name not in on]  # what the base has is no candidate
     start = {n: base.value(n) for n in base.param_names}
     cands = []
+    notes: list[str] = []
     for e in effects:
         model = Model(list(base.model.effects) + [e], base.model.values)
-        res = calibrate(ds, model, cv=cv, dt_s=dt_s, start=start, **calibrate_kw)
+        try:
+            res = calibrate(ds, model, cv=cv, dt_s=dt_s, start=start, **calibrate_kw)
+        except CalibrationError as exc:  # e.g. every prediction diverged: no candidate
+            notes.append(f"candidate {e.name} left out: {exc}")
+            say(f"+ {e.name}: left out ({exc})")
+            continue
         c = _candidate(base, res, e.name, e.source_file)
         cands.append(c)
         say(f"+ {e.name}: score {res.score:.3g}, cross-validated {res.score_cv:.3g}, "
@@ -575,7 +583,7 @@ def diagnose(ds, extra_effects: Sequence[str | Effect] = (), cv="loo", dt_s: flo
     cv_name = base.cv
     return DiagnoseResult(baseline=base, candidates=cands, trends=trends, residual_terms=terms,
                           verdict=verdict, runtime_s=time.perf_counter() - t0, cv=cv_name,
-                          residual_profile=profile)
+                          residual_profile=profile, notes=notes)
 
 
 def fit_terms(base: CalibrationResult) -> dict:

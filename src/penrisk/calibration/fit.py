@@ -71,15 +71,18 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-import xarray as xr
 from scipy.optimize import least_squares
 
 from penrisk.calibration.evaluate import (
     MAX_TRACE_POINTS, TRACE_WEIGHT, CampaignEvaluator, check_measured, flags,
     soils_of_drop_tests,
 )
-from penrisk.compare import QUANTITIES, UNITS as _UNITS
+from penrisk.compare import QUANTITIES
+from penrisk.core.quantities import unit_label
 from penrisk.core.layout import DT
+from penrisk.core.relations import follows_jaky
+from penrisk._util import fmt_g
+from penrisk.measurements.droptests import as_drop_tests
 from penrisk.effects.registry import BASELINE, Effect, EffectError, Model
 from penrisk.errors import InputError
 from penrisk.io.files import json_safe
@@ -332,16 +335,18 @@ class CalibrationResult:
 
     Attributes
     ----------
-    params : ``{name: {"value", "stderr", "initial", "space", "lower", "upper",
-        "at_bound"}}`` for ``<soil>.Cd``, ``<soil>.Cms`` and ``<effect>.<param>``
+    params : dict
+        ``{name: {"value", "stderr", "initial", "space", "lower", "upper", "at_bound"}}``
+        for ``<soil>.Cd``, ``<soil>.Cms`` and ``<effect>.<param>``
     cov : covariance of the fitted coordinates (log for positive parameters), in the
         order of ``param_names``
     rmse, rmse_initial, rmse_cv : RMSE per measured quantity [its unit] at the fit, at
         the start values, and of the cross-validated predictions
     score, score_initial, score_cv : weighted RMS of the normalised residuals (1.0 = at
         the noise level)
-    tests : per test ``{"test_id", "soil", "v0_mps", "residuals": {q: predicted -
-        measured}, "normalized": {...}, "residuals_cv": {...}, "score", "score_cv"}``
+    tests : list of dict
+        per test ``{"test_id", "soil", "v0_mps", "residuals": {q: predicted - measured},
+        "normalized": {...}, "residuals_cv": {...}, "score", "score_cv"}``
     loss, loss_cv, weight : per test, ``sum r^2`` of its residual elements at the fit and
         held out, and ``sum w`` (diagnose's paired test)
     identifiability : ``{"correlated": [...], "degenerate": [...], "messages": [...]}``
@@ -444,8 +449,8 @@ class CalibrationResult:
         for n in self.param_names:
             p = self.params[n]
             flag = "  (at bound)" if p["at_bound"] else ""
-            lines.append(f"{n:<{w}}  {_g(p['value']):>11}  {_g(p['stderr']):>10}  "
-                         f"{_g(p['initial']):>10}  {p['space']}{flag}")
+            lines.append(f"{n:<{w}}  {fmt_g(p['value']):>11}  {fmt_g(p['stderr']):>10}  "
+                         f"{fmt_g(p['initial']):>10}  {p['space']}{flag}")
         lines.append("")
         if self.identifiability["messages"]:
             lines += ["identifiability:"] + [f"  - {m}" for m in self.identifiability["messages"]]
@@ -455,12 +460,12 @@ class CalibrationResult:
             p["law"] for p in self.priors.values()))
         lines += ["", f"{'quantity':<18} {'start':>10} {'fitted':>10} {'cross-val':>10}  unit"]
         for q in self.rmse:
-            unit = _UNITS[q].replace("g0", "g")
-            lines.append(f"{q:<18} {_g(self.rmse_initial.get(q)):>10} {_g(self.rmse[q]):>10} "
-                         f"{_g(self.rmse_cv.get(q)):>10}  {unit}  (RMSE over "
+            unit = unit_label(q)
+            lines.append(f"{q:<18} {fmt_g(self.rmse_initial.get(q)):>10} {fmt_g(self.rmse[q]):>10} "
+                         f"{fmt_g(self.rmse_cv.get(q)):>10}  {unit}  (RMSE over "
                          f"{self.rmse_n[q]} {'samples' if q.startswith('series') else 'tests'})")
-        lines.append(f"{'score':<18} {_g(self.score_initial):>10} {_g(self.score):>10} "
-                     f"{_g(self.score_cv):>10}  (weighted RMS of residual/sigma; 1 = noise level)")
+        lines.append(f"{'score':<18} {fmt_g(self.score_initial):>10} {fmt_g(self.score):>10} "
+                     f"{fmt_g(self.score_cv):>10}  (weighted RMS of residual/sigma; 1 = noise level)")
         lines += ["", "per test (residual = predicted - measured; score = RMS residual/sigma):"]
         qs = [q for q in QUANTITIES if q in self.rmse]
         head = f"{'test':<8} {'soil':<14} {'v0':>5}"
@@ -472,8 +477,8 @@ class CalibrationResult:
             row = f"{t['test_id']:<8} {t['soil']:<14} {t['v0_mps']:5.2f}"
             for q in qs:
                 v = t["residuals"].get(q)
-                row += f" {_g(v, signed=True):>15}"
-            row += f" {_g(t['score']):>7} {_g(t['score_cv']):>7}  "
+                row += f" {fmt_g(v, signed=True):>15}"
+            row += f" {fmt_g(t['score']):>7} {fmt_g(t['score_cv']):>7}  "
             row += " ".join(k for k, v in t["flags"].items() if v)
             lines.append(row.rstrip())
         return "\n".join(lines)
@@ -508,8 +513,7 @@ class CalibrationResult:
                                                                self.theta))
         for name, s in self.soils.items():
             k0 = s.K0
-            if s.phi_deg is not None and k0 is not None and \
-                    abs(k0 - (1.0 - math.sin(math.radians(s.phi_deg)))) < 1e-15:
+            if s.phi_deg is not None and follows_jaky(k0, s.phi_deg):
                 k0 = None  # computed from phi: keep it so
             note = (f"calibrated by penrisk calibrate on {self.campaign_name} (model "
                     f"{self.model_name}, score {self.score:.3g}): Cd {s.Cd:.4g} +- "
@@ -634,26 +638,12 @@ class CalibrationResult:
 
 def _explicit_k0(s: Soil) -> float | None:
     """K0 where it is not Jaky's ``1 - sin(phi)`` of the soil's phi (else None: it follows phi)."""
-    if s.phi_deg is not None and (s.K0 is None or
-                                  abs(s.K0 - (1 - math.sin(math.radians(s.phi_deg)))) <= 1e-15):
+    if s.phi_deg is not None and (s.K0 is None or follows_jaky(s.K0, s.phi_deg)):
         return None
     return float(s.k0)
 
 
-def _g(x, signed=False) -> str:
-    if x is None or not isinstance(x, (int, float, np.floating)) or not math.isfinite(x):
-        return "-"
-    return f"{x:+.4g}" if signed else f"{x:.4g}"
-
-
 # --------------------------------------------------------------------------- calibrate
-
-def _as_dataset(ds_or_path) -> xr.Dataset:
-    if isinstance(ds_or_path, xr.Dataset):
-        return ds_or_path
-    from penrisk.measurements import read_drop_tests
-    return read_drop_tests(ds_or_path)
-
 
 def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="loo",
               dt_s: float | None = None, prior_sigma_log: float = PRIOR_SIGMA_LOG, *,
@@ -669,8 +659,9 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
     soils : soils by name replacing the campaign's own (their Cd, Cms are the start values
         and the priors' centres)
     cv : ``"loo"`` (leave one test out), an integer K (K-fold, stratified) or None
-    dt_s : one step for every test [s]; default per test ``min(5e-5, SAFETY *
-        max_stable_dt)`` (:data:`penrisk.calibration.evaluate.DT_CAP_S`)
+    dt_s : float, optional
+        one step for every test [s]; default per test
+        ``min(5e-5, SAFETY * max_stable_dt)`` (:data:`penrisk.calibration.evaluate.DT_CAP_S`)
     prior_sigma_log : width of the weak priors on log Cd and log Cms (default ln 3)
     trace_weight : how many summary values one measured trace signal counts as (5)
     max_trace_points : samples of each trace signal used in the fit (200)
@@ -683,7 +674,7 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
     CalibrationResult
     """
     t0 = time.perf_counter()
-    ds = _as_dataset(ds)
+    ds = as_drop_tests(ds)
     model = as_model(model)
     check_measured(ds)
     campaign = soils_of_drop_tests(ds)
@@ -730,6 +721,16 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
     cd_cms, theta = prob.physical(x)
     _, out, pred = ev.residuals(cd_cms, theta)
     out, pred, taper = out[0], pred[0], ev.last_taper[0]
+    bad = flags(out)
+    if (bad["diverged"] | bad["timed_out"]).all():  # nothing was fitted: no result to report
+        how = ", ".join(f"{t}: {'diverged' if d else 'timed out'}"
+                        for t, d in zip(ev.test_ids, bad["diverged"]))
+        raise CalibrationError(
+            f"campaign {ds.attrs.get('campaign_path', '?')}: every prediction diverged or timed "
+            f"out at the fitted values ({how}), so no test could be compared with its "
+            "measurements and nothing was fitted; try a smaller step (--dt, dt_s), other start "
+            "values (the Cd, Cms columns of soils.csv, --model FILE, --set EFFECT.PARAM=VALUE), "
+            "or check the tests' inputs (v0, masses)")
 
     # cross-validation: refit without each fold, predict it
     folds, cv_name = _folds(ev, cv)

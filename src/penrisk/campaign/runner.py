@@ -8,15 +8,25 @@ directory goes.  Killing the run at any moment therefore loses at most the chunk
 flight, and ``--resume`` continues from the chunks on disk.  Because every row depends
 only on the config, the seed and its index, the result's data variables equal an
 uninterrupted run's exactly, whatever the chunking, thread count or cluster.
+
+A run holds an OS lock (``flock``) on ``.RESULT.nc.lock`` beside the result while it runs:
+a second run (or ``--resume``) of the same result is refused naming the live run's pid, and
+a run killed by any signal releases it with its process.  Holding the lock, a run removes
+the temporary files an earlier, killed run of the same result left.  Every output fault (a
+read-only or missing directory, a directory in the way, a full disk) is an
+:class:`~penrisk.errors.OutputError` naming the path, found before any work where it can be.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import hashlib
 import json
 import math
 import os
 import pickle
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -25,7 +35,10 @@ import numpy as np
 
 from penrisk.campaign.config import CampaignConfig
 from penrisk.campaign.engine import FAILURE_MODES, Plan, compute_chunk, variable_attrs
+from penrisk.core.quantities import dataset_attrs
+from penrisk.io.progress import compile_notice, progress_bar
 from penrisk.errors import InputError
+from penrisk.io.files import check_writable, output_error, unreadable_part
 
 _BOOL = ("rock_hit", "bottomed", "timed_out", "diverged", "success")
 _PLANS: dict[str, Plan] = {}
@@ -35,8 +48,110 @@ class ResumeError(InputError):
     """A run cannot start or resume as asked; the message says why and what to do."""
 
 
+class RunLockedError(ResumeError):
+    """Another live penrisk run is writing this result (it holds the result's lock)."""
+
+
+class ClusterError(ResumeError):
+    """The dask scheduler named by ``--dask`` cannot be reached."""
+
+
+DASK_TIMEOUT_S = 5.0
+"""How long a run waits for a dask scheduler to answer (``PENRISK_DASK_TIMEOUT`` or
+``--dask-timeout`` to change it)."""
+
+
 def partial_dir(out_path: Path) -> Path:
     return out_path.with_name(out_path.name + ".partial")
+
+
+def lock_path(out_path: Path) -> Path:
+    """The lock file of a result: ``.NAME.lock`` beside it."""
+    out_path = Path(out_path)
+    return out_path.with_name(f".{out_path.name}.lock")
+
+
+@contextlib.contextmanager
+def _run_lock(out_path: Path):
+    """Hold the result's lock (flock, released by the OS when the process dies) for the block.
+
+    Raises :class:`RunLockedError` naming the holder's pid when a live process holds it."""
+    try:
+        import fcntl
+    except ImportError:  # no flock here (Windows): run unlocked
+        yield
+        return
+    path = lock_path(out_path)
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise output_error(path, exc, f"a run keeps its lock file beside {out_path}") from exc
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            holder = _lock_holder(fd)
+            os.close(fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                who = f"pid {holder}" if holder else "pid unknown"
+                raise RunLockedError(
+                    f"{out_path} is being written by another penrisk run ({who}, holding "
+                    f"{path}); wait for it to finish, or stop it"
+                    + (f" (kill {holder})" if holder else "")
+                    + " and continue it with --resume") from None
+            print(f"warning: cannot lock {path} ({os.strerror(exc.errno or 0)}): a second run "
+                  f"of {out_path} would not be refused", file=sys.stderr)
+            fd = None  # a file system without flock: run unlocked
+            break
+        try:  # a holder that finished removed the file we opened: lock the one there now
+            st, here = os.fstat(fd), os.stat(path)
+            same = (st.st_ino, st.st_dev) == (here.st_ino, here.st_dev)
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    if fd is None:
+        yield
+        return
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+        os.close(fd)
+
+
+def _lock_holder(fd: int) -> int | None:
+    try:
+        return int(os.pread(fd, 32, 0).decode().strip())
+    except (OSError, ValueError):
+        return None
+
+
+def _remove_orphans(out_path: Path, part: Path) -> None:
+    """Remove the temporary files an earlier run of ``out_path`` left when it was killed.
+
+    Called holding the lock, so no live run of this result owns them: the result's
+    ``.NAME.PID.tmp`` beside it and every ``.*.tmp`` in its partial directory."""
+    own = re.compile(rf"\.{re.escape(out_path.name)}\.\d+\.tmp")
+    found = []
+    with contextlib.suppress(OSError):
+        found += [q for q in out_path.parent.iterdir() if own.fullmatch(q.name)]
+    if part.is_dir():
+        with contextlib.suppress(OSError):
+            found += [q for q in part.iterdir()
+                      if q.name.startswith(".") and q.name.endswith(".tmp")]
+    removed = []
+    for q in found:
+        with contextlib.suppress(OSError):
+            q.unlink()
+            removed.append(str(q))
+    if removed:
+        print(f"removed {len(removed)} temporary file(s) left by an earlier run of {out_path} "
+              f"that was killed: {', '.join(removed)}", file=sys.stderr)
 
 
 def _manifest(cfg: CampaignConfig) -> dict:
@@ -84,7 +199,8 @@ def chunk_task(cfg: CampaignConfig, i0: int, i1: int) -> dict[str, np.ndarray]:
 
 def run_campaign(cfg: CampaignConfig, out_path: str | Path, *, resume: bool = False,
                  overwrite: bool = False, dask: str | None = None, progress: bool = True,
-                 until_halfwidth: float | None = None, max_samples: int | None = None) -> Path:
+                 until_halfwidth: float | None = None, max_samples: int | None = None,
+                 dask_timeout: float | None = None) -> Path:
     """Run ``cfg`` into ``out_path``; see the module docstring for the guarantees.
 
     Parameters
@@ -96,13 +212,33 @@ def run_campaign(cfg: CampaignConfig, out_path: str | Path, *, resume: bool = Fa
     until_halfwidth : keep doubling the samples until the 95 % interval on every success
         probability is at most this wide on each side (random and sobol samplers)
     max_samples : the most samples ``until_halfwidth`` may reach
+    dask_timeout : float, optional
+        seconds to wait for a dask scheduler (default ``PENRISK_DASK_TIMEOUT`` or
+        :data:`DASK_TIMEOUT_S`)
+
+    Raises
+    ------
+    RunLockedError
+        another live run is writing ``out_path``
+    penrisk.errors.OutputError
+        ``out_path`` cannot be written (found before any work where it can be)
+    ClusterError
+        the dask scheduler does not answer within ``dask_timeout``
     """
     out_path = Path(out_path)
     if until_halfwidth is not None and cfg.sampler == "lhs":
         raise ResumeError("--until-halfwidth needs the random or sobol sampler: a Latin hypercube "
                           "cannot grow without changing every row")
-    if not out_path.resolve().parent.is_dir():
-        raise ResumeError(f"cannot write {out_path}: directory {out_path.resolve().parent} does not exist")
+    check_writable(out_path, "the result", overwrite=True)
+    with _run_lock(out_path):
+        _remove_orphans(out_path, partial_dir(out_path))
+        return _run_locked(cfg, out_path, resume=resume, overwrite=overwrite, dask=dask,
+                           progress=progress, until_halfwidth=until_halfwidth,
+                           max_samples=max_samples, dask_timeout=dask_timeout)
+
+
+def _run_locked(cfg, out_path, *, resume, overwrite, dask, progress, until_halfwidth,
+                max_samples, dask_timeout) -> Path:
     part = partial_dir(out_path)
     if out_path.exists() and not part.exists():
         if resume:
@@ -116,10 +252,14 @@ def run_campaign(cfg: CampaignConfig, out_path: str | Path, *, resume: bool = Fa
             raise ResumeError(f"an interrupted run of this result is in {part}: pass --resume to "
                               "continue it, or delete that directory to start afresh")
         _check_manifest(cfg, part, growing=until_halfwidth is not None)
+        _drop_damaged_chunks(cfg, part)
     # Connect before anything lands on disk: a bad cluster address leaves nothing behind.
-    client, cluster = _connect(dask) if dask else (None, None)
+    client, cluster = _connect(dask, dask_timeout) if dask else (None, None)
     try:
-        part.mkdir(exist_ok=True)
+        try:
+            part.mkdir(exist_ok=True)
+        except OSError as exc:
+            raise output_error(part, exc) from exc
         _write_manifest(part, cfg)
         while True:
             _run_chunks(cfg, part, client, progress)
@@ -163,12 +303,8 @@ def _run_chunks(cfg, part, client, progress):
     done = cfg.samples - sum(i1 - i0 for _, i0, i1 in todo)
     if not todo:
         return
-    if progress:
-        from tqdm.auto import tqdm
-    else:  # tqdm.auto warns in a notebook without ipywidgets, even for a hidden bar
-        from tqdm import tqdm
-    bar = tqdm(total=cfg.samples, initial=done, unit="impact", desc=cfg.name,
-               disable=not progress, smoothing=0.1, dynamic_ncols=True)
+    compile_notice(cfg.model, enabled=progress and client is None)
+    bar = progress_bar(cfg.samples, cfg.name, enabled=progress, initial=done)
     try:
         if client is None:
             plan = _plan(cfg)
@@ -188,23 +324,77 @@ def _run_chunks(cfg, part, client, progress):
         bar.close()
 
 
+def _resume_hint(part: Path) -> str:
+    return (f"the finished chunks are kept in {part}: make room (or fix the cause) and "
+            "continue with --resume")
+
+
 def _save_chunk(path: Path, arrays: dict) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as f:
-        np.savez(f, **arrays)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise output_error(path, exc, _resume_hint(path.parent)) from exc
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+
+
+def _read_chunk(path: Path, n: int) -> dict[str, np.ndarray]:
+    """A chunk's arrays; ValueError (with what is wrong) when it is damaged."""
+    try:
+        with np.load(path) as z:
+            arrays = {name: z[name] for name in z.files}
+    except FileNotFoundError:
+        raise
+    except Exception as exc:  # zipfile, zlib and numpy raise many kinds for bad bytes
+        raise ValueError(f"{type(exc).__name__}: {exc}") from None
+    bad = [name for name, a in arrays.items() if a.shape[:1] != (n,)]
+    if not arrays or bad:
+        raise ValueError(f"{', '.join(bad) or 'no arrays'}: not {n} rows")
+    return arrays
+
+
+def _drop_damaged_chunks(cfg, part) -> None:
+    """Resume: delete a chunk on disk that does not read back whole, so that it is computed
+    again (rows depend only on the config, the seed and their index: the same numbers)."""
+    for k, i0, i1 in _chunks(cfg):
+        path = _chunk_file(part, k, i0, i1)
+        if not path.exists():
+            continue
+        try:
+            _read_chunk(path, i1 - i0)
+        except ValueError as exc:
+            try:
+                path.unlink()
+            except OSError as err:
+                raise output_error(path, err, "it is damaged: delete it and resume") from err
+            print(f"{path.name} is damaged ({exc}): computing it again", file=sys.stderr)
 
 
 def _load_chunks(cfg, part):
     for k, i0, i1 in _chunks(cfg):
-        with np.load(_chunk_file(part, k, i0, i1)) as z:
-            yield i0, i1, {name: z[name] for name in z.files}
+        path = _chunk_file(part, k, i0, i1)
+        try:
+            arrays = _read_chunk(path, i1 - i0)
+        except (OSError, ValueError) as exc:
+            raise ResumeError(f"chunk {path} cannot be read ({exc}); continue with --resume "
+                              "to compute it again") from None
+        yield i0, i1, arrays
 
 
 def _write_manifest(part: Path, cfg: CampaignConfig) -> None:
     tmp = part / ".manifest.json.tmp"
-    tmp.write_text(json.dumps(_manifest(cfg), indent=2))
-    os.replace(tmp, part / "manifest.json")
+    try:
+        tmp.write_text(json.dumps(_manifest(cfg), indent=2))
+        os.replace(tmp, part / "manifest.json")
+    except OSError as exc:
+        raise output_error(part / "manifest.json", exc, _resume_hint(part)) from exc
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
 
 
 def _check_manifest(cfg: CampaignConfig, part: Path, growing: bool) -> None:
@@ -226,6 +416,11 @@ def _check_manifest(cfg: CampaignConfig, part: Path, growing: bool) -> None:
 
 def _check_finished(cfg: CampaignConfig, out_path: Path) -> None:
     import h5netcdf
+    problem = unreadable_part(out_path)
+    if problem:
+        raise ResumeError(f"{out_path} cannot be read back whole ({problem}): it is damaged, "
+                          "or not a result of penrisk run; pass --overwrite to run the "
+                          "campaign again into it")
     with h5netcdf.File(out_path, "r") as f:
         attrs = dict(f.attrs)
     changed = [name for name, a, b in (("the config file's content", attrs.get("config_hash"), cfg.hash),
@@ -241,7 +436,35 @@ def _plain(v):
     return v.item() if hasattr(v, "item") else v
 
 
-def _connect(address: str):
+def check_result_file(path: str | Path) -> None:
+    """Refuse a campaign result that is missing, not one, or damaged, before it is used.
+
+    Raises :class:`~penrisk.campaign.query.ResultError`: for a missing or foreign file with
+    :func:`~penrisk.campaign.query.open_result`'s message; for a file with random bytes in
+    it (a variable that does not read back) naming the file and the variable."""
+    from penrisk.campaign.query import ResultError, open_result
+    open_result(path).close()
+    problem = unreadable_part(path)
+    if problem:
+        raise ResultError(f"{path} is damaged: {problem}; its numbers cannot be trusted: run "
+                          f"the campaign again into it (penrisk run CAMPAIGN.toml -o {path} "
+                          "--overwrite)")
+
+
+def _dask_timeout(value: float | None) -> float:
+    if value is None:
+        text = os.environ.get("PENRISK_DASK_TIMEOUT", "").strip()
+        try:
+            value = float(text) if text else DASK_TIMEOUT_S
+        except ValueError:
+            raise ResumeError(f"PENRISK_DASK_TIMEOUT={text!r}: give the seconds to wait for a "
+                              "dask scheduler, e.g. 5") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise ResumeError(f"dask timeout {value!r}: give a positive number of seconds")
+    return float(value)
+
+
+def _connect(address: str, timeout: float | None = None):
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -264,7 +487,14 @@ def _connect(address: str):
         return Client(cluster), cluster
     if not address.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
         raise ResumeError(f"--dask {address!r}: use local:N or a scheduler address like tcp://HOST:8786")
-    return Client(address), None
+    timeout = _dask_timeout(timeout)
+    try:
+        return Client(address, timeout=timeout), None
+    except (OSError, ValueError) as exc:  # TimeoutError is an OSError
+        raise ClusterError(f"--dask {address}: no dask scheduler answered there within "
+                           f"{timeout:g} s ({type(exc).__name__}: {exc}); start one (`dask "
+                           "scheduler`) or check the host and port; on a slow network give "
+                           "it longer with --dask-timeout S (or PENRISK_DASK_TIMEOUT)") from None
 
 
 def _max_halfwidth(cfg: CampaignConfig, part: Path) -> float:
@@ -315,8 +545,10 @@ def _assemble(cfg: CampaignConfig, part: Path, out_path: Path) -> None:
                     variables[name][i0:i1] = a.astype(dtype)
             f.attrs.update(_provenance(cfg, plan, __version__))
         os.replace(tmp, out_path)
+    except OSError as exc:  # a full disk, ...; h5py names no errno, only its message
+        raise output_error(out_path, exc, _resume_hint(part)) from exc
     finally:
-        if tmp.exists():
+        with contextlib.suppress(OSError):
             tmp.unlink()
 
 
@@ -353,5 +585,7 @@ def _provenance(cfg: CampaignConfig, plan: Plan, version: str) -> dict:
         "depends_on": json.dumps([{"path": p, "sha256": h} for p, h in cfg.depends]),
         "failure_modes": " ".join(FAILURE_MODES),
         "rock_min_diameter_m": cfg.rock_min_diameter_m,
-        "Conventions": "CF-1.8",
+        # Conventions, source and history, as every penrisk file carries them
+        **dataset_attrs(f"penrisk campaign {cfg.name}", f"penrisk {version} run",
+                        extra={"title": f"penrisk campaign {cfg.name}"}),
     }

@@ -8,6 +8,7 @@ Each subcommand is a module here with ``HELP`` (one line), ``DESCRIPTION``,
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 
@@ -31,18 +32,23 @@ class CLIError(InputError):
     """A user error: printed as ``penrisk: error: ...`` with exit status 2, no traceback."""
 
 
-def check_outputs(*paths, plot=None) -> None:
+def check_outputs(*paths, plot=None, json=None) -> None:
     """Refuse output files that cannot be written, before anything is computed.
 
-    Every path given (None: not asked for) needs an existing directory; ``plot`` also has
-    to be a ``.png``.  A typo in a directory name should cost nothing, not a finished run.
+    Every path given (None: not asked for) needs an existing, writable directory and no
+    directory in its place (:func:`penrisk.io.files.check_writable`, raising
+    :class:`~penrisk.errors.OutputError`); ``json`` may also be ``-`` (standard output) and
+    ``plot`` has to be a ``.png``.  A typo in a directory name should cost nothing, not a
+    finished run.
     """
     from pathlib import Path
 
-    for p in (*paths, plot):
-        if p and not Path(p).resolve().parent.is_dir():
-            raise CLIError(f"cannot write {p}: directory {Path(p).resolve().parent} "
-                           f"does not exist")
+    from penrisk.io.files import check_writable
+
+    for p in paths:
+        check_writable(p or None, overwrite=True)
+    check_writable(json or None, "--json", overwrite=True, stdout_ok=True)
+    check_writable(plot or None, "--plot", overwrite=True)
     if plot and Path(plot).suffix.lower() != ".png":
         raise CLIError(f"--plot {plot}: the plot is a PNG; give a file name ending in .png")
 
@@ -69,8 +75,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from penrisk.io.files import is_stdout, stdout_for_data
+    # `--json -`: the JSON is standard output; everything else printed goes to stderr.
+    data_out = stdout_for_data() if is_stdout(getattr(args, "json", None)) else \
+        contextlib.nullcontext()
     try:
-        return int(args._run(args) or 0)
+        with data_out:
+            return int(args._run(args) or 0)
     except InputError as exc:
         # Every error penrisk raises for bad input says what is wrong and what would be
         # valid; a traceback would only hide that.  Anything else is a bug: let it show.

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 HELP = "measure the kernel against plain C, solve_ivp and NumPy on this machine"
 DESCRIPTION = """\
-Measure, in one run on this machine and the same baseline model (shared/MODEL.md):
+Measure, in one run on this machine and the same baseline model (docs/model/baseline.md):
 the kernel per RK23 step and per impact on one thread and on all threads, a plain C loop
 of the same model (cc -O3 -march=native, skipped where there is no compiler),
 scipy's solve_ivp(method="RK23") at the tolerance that gives the kernel's depth accuracy,
@@ -36,7 +36,7 @@ def run(args) -> int:
     from penrisk.cli import check_outputs
     from penrisk.io.files import write_json
 
-    check_outputs(args.json)
+    check_outputs(json=args.json)
 
     def progress(line):
         print(line, file=sys.stderr, flush=True)

@@ -101,8 +101,8 @@ def run(args) -> int:
         raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
     cv = parse_cv(args.cv)
     path = resolve_campaign(args.campaign)
-    check_outputs(args.json, args.export_soils, args.export_prior, args.export_model,
-                  plot=args.plot)
+    check_outputs(args.export_soils, args.export_prior, args.export_model,
+                  json=args.json, plot=args.plot)
     if args.prior_soil and not args.export_prior:
         raise CLIError("--prior-soil names the soil for --export-prior; give --export-prior FILE.toml")
     model, model_file = model_from_args(args)

@@ -65,7 +65,7 @@ def run(args) -> int:
     if not args.dt > 0:
         raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
     path = resolve_campaign(args.campaign)
-    check_outputs(args.json, plot=args.plot)
+    check_outputs(json=args.json, plot=args.plot)
     model, model_file = model_from_args(args)
     ds = read_drop_tests(path)
     soils = None

@@ -67,7 +67,7 @@ def run(args) -> int:
         raise CLIError("--cv none: diagnose ranks candidates by their cross-validated score; "
                        "give loo or K")
     path = resolve_campaign(args.campaign)
-    check_outputs(args.json, plot=args.plot)
+    check_outputs(json=args.json, plot=args.plot)
     base, base_file = model_from_args(args)
     extra = [e for f in args.candidate_files for e in load_effects_file(f)]
     lib = args.library.strip()

@@ -17,9 +17,11 @@ def configure(p):
 def run(args) -> int:
     import dataclasses
 
+    from penrisk.cli import check_outputs
     from penrisk.io.files import write_json
     from penrisk.presets import PROBES, SOILS
 
+    check_outputs(json=args.json)
     blob = {"probes": {}, "soils": {}}
     print("PROBES (--probe NAME; override with --set probe.FIELD=... / limiter.FIELD=...)")
     for name, probe in PROBES.items():

@@ -42,7 +42,11 @@ def run(args) -> int:
     from penrisk.cli import check_outputs
     from penrisk.io.files import write_json
 
-    check_outputs(args.json, plot=args.plot)
+    check_outputs(json=args.json, plot=args.plot)
+    from penrisk.campaign.runner import check_result_file
+    for path in (args.result, args.versus):
+        if path is not None:
+            check_result_file(path)
     if args.versus:
         from penrisk.campaign.shift import format_shift, risk_shift
         from pathlib import Path

@@ -14,6 +14,9 @@ Draw the pictures of a campaign result (penrisk run) into DIR:
                                  (one line per design)
   failure_modes.png              success and first failure cause, stacked, per terrain
                                  (and design)
+  success_convergence.png        running P(success) over the first n samples against n
+                                 (log axis) with its 95 % interval band, per terrain
+                                 (and design): has the estimate settled?
 
 with summary.json (the penrisk query answer for every terrain and design) and index.md
 (the figures with one sentence each).  DIR is created if missing; its parent must exist.
@@ -31,9 +34,13 @@ def configure(p):
 
 def run(args) -> int:
     from penrisk.campaign.query import open_result
+    from penrisk.campaign.runner import check_result_file
+    from penrisk.io.files import check_writable
     from penrisk.plotting.campaign import write_report
 
-    ds = open_result(args.result)  # a missing or foreign file fails before DIR is made
+    check_writable(args.output, "-o", directory=True)
+    check_result_file(args.result)  # a missing, foreign or damaged file fails before DIR is made
+    ds = open_result(args.result)
     try:
         written = write_report(ds, args.output, result_name=str(args.result))
     finally:

@@ -10,6 +10,7 @@ row per sample.  Finished chunks land in RESULT.partial/ as they finish; kill th
 any moment and --resume continues it; the result file appears whole at the end.
 
 examples:
+  penrisk run mml_mars_reference -o mml.nc      # a shipped campaign, by name
   penrisk run campaigns/mml_mars_reference.toml -o mml.nc
   penrisk run campaigns/mml_mars_reference.toml -o mml.nc --samples 1000000 --resume
   penrisk run campaigns/mml_mars_reference.toml -o mml.nc --dask local:4
@@ -25,7 +26,9 @@ that `calibrated = "SOIL"` soil classes sample), and --set EFFECT.PARAM=VALUE se
 
 
 def configure(p):
-    p.add_argument("config", metavar="CAMPAIGN.toml", help="campaign config (see campaigns/)")
+    p.add_argument("config", metavar="CAMPAIGN.toml",
+                   help="campaign config file, or the name of a shipped one "
+                        "(mml_mars_reference, rock_abundance_sweep, lab_drop_tests)")
     p.add_argument("-o", "--output", metavar="RESULT.nc",
                    help="result file (default: the config's name with .nc, here)")
     p.add_argument("--samples", type=int, metavar="N",
@@ -39,6 +42,9 @@ def configure(p):
     p.add_argument("--dask", metavar="local:N|tcp://HOST:PORT",
                    help="run on a dask.distributed cluster: a LocalCluster of N worker processes, "
                         "or an existing scheduler")
+    p.add_argument("--dask-timeout", type=float, metavar="S",
+                   help="seconds to wait for the --dask scheduler to answer (default 5, or "
+                        "PENRISK_DASK_TIMEOUT)")
     p.add_argument("--until-halfwidth", type=float, metavar="W",
                    help="double the samples until every success probability's 95%% interval is "
                         "at most +/- W (random and sobol samplers)")
@@ -55,6 +61,11 @@ def run(args) -> int:
 
     from penrisk.campaign import load_campaign, run_campaign
     from penrisk.cli import CLIError
+    from penrisk.io.files import check_writable
+
+    # Before anything is read or computed; the runner checks again (it also names -o's
+    # default) and decides about an existing result (--overwrite, --resume).
+    check_writable(args.output, "-o", overwrite=True)
 
     from penrisk.inputs import parse_set
     from penrisk.model import split_effect_values
@@ -85,7 +96,7 @@ def run(args) -> int:
     out = Path(args.output or f"{cfg.name}.nc")
     path = run_campaign(cfg, out, resume=args.resume, overwrite=args.overwrite, dask=args.dask,
                         progress=not args.quiet, until_halfwidth=args.until_halfwidth,
-                        max_samples=args.max_samples)
+                        max_samples=args.max_samples, dask_timeout=args.dask_timeout)
     print(f"result written to {path}")
     from penrisk.campaign.query import summarize_text
     print(summarize_text(path))

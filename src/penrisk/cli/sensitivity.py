@@ -40,11 +40,12 @@ def configure(p):
 
 def run(args) -> int:
     from penrisk.campaign.config import load_campaign
-    from penrisk.campaign.sensitivity import plot_sensitivity, sobol_sensitivity
+    from penrisk.campaign.sensitivity import sobol_sensitivity
     from penrisk.cli import CLIError, check_outputs
     from penrisk.io.files import write_json
+    from penrisk.plotting import plot_sensitivity
 
-    check_outputs(args.json, plot=args.plot)
+    check_outputs(json=args.json, plot=args.plot)
     if args.resamples < 0:
         raise CLIError(f"--resamples {args.resamples}: must be >= 0")
     if args.seed is not None and args.seed < 0:

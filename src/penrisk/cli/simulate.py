@@ -4,7 +4,7 @@ from __future__ import annotations
 
 HELP = "simulate one impact and look at it"
 DESCRIPTION = """\
-Simulate one vertical impact with the model (the baseline of shared/MODEL.md, plus any
+Simulate one vertical impact with the model (the baseline of docs/model/baseline.md, plus any
 effects switched on) and print depth,
 payload and nose peak g, limiter crush, bottoming, stop time and the other outputs.
 
@@ -60,7 +60,7 @@ def run(args) -> int:
         note = (f"soil {impact.soil.name}: Cd = {impact.soil.Cd:.4g}, Cms = {impact.soil.Cms:.4g}"
                 f" (calibrated, from {model_file.path}"
                 + (f"; {', '.join(explicit)} as --set" if explicit else "") + ")")
-    check_outputs(args.trace, args.json, plot=args.plot)
+    check_outputs(args.trace, json=args.json, plot=args.plot)
     want_trace = bool(args.plot or args.trace)
     result = simulate(impact, model=model, trace=want_trace)
     values = describe_values(model)
@@ -93,14 +93,14 @@ def _trace_with_outputs(result, impact, model):
     """The trace plus the scalar outputs (0-d variables) and the inputs (attributes)."""
     import dataclasses
 
+    import numpy as np
+
     from penrisk import __version__
-    from penrisk.simulate import OUTPUT_UNITS
+    from penrisk.core.quantities import attrs, dataset_attrs
 
     ds = result.trace.copy()
     for name, value in _outputs(result).items():
-        units, long_name = OUTPUT_UNITS[name]
-        ds[name] = ((), int(value) if isinstance(value, bool) else value,
-                    {"units": units, "long_name": long_name})
+        ds[name] = ((), np.int8(value) if isinstance(value, bool) else value, attrs(name))
     flat = {"penrisk_version": __version__, "model": model.name,
             **{f"model.{k}": v for k, v in zip(model.param_names, model.theta)},
             "v0_mps": impact.v0_mps,
@@ -113,5 +113,6 @@ def _trace_with_outputs(result, impact, model):
         for k, v in dataclasses.asdict(obj).items():
             if isinstance(v, (int, float, str)) and not isinstance(v, bool) and k != "limiter":
                 flat[f"{prefix}.{k}"] = v
+    ds.attrs.update(dataset_attrs("penrisk impact trace", f"penrisk {__version__} simulate"))
     ds.attrs.update(flat)
     return ds
