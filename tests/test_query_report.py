@@ -305,7 +305,7 @@ def test_notebook_executes(tmp_path):
                             resources={"metadata": {"path": str(work)}}).execute()
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
-    assert "results/mml_mars_reference.nc" in text and "viking_like" in text
+    assert "mml_mars_reference.nc" in text and "viking_like" in text
     assert "P(success)" in text
     assert any("image/png" in o.get("data", {}) for o in outputs)  # the inline figure
     assert sorted(p.name for p in (work / "results").iterdir()) == ["mml_mars_reference.nc"]

@@ -390,45 +390,5 @@ def sobol_sensitivity(cfg: CampaignConfig, terrain: str | None = None, n: int = 
         output_mean=mean, output_std=std, non_finite=non_finite, seconds=seconds, seed=seed)
 
 
-def plot_sensitivity(result: SensitivityResult, path) -> None:
-    """Bars of the first-order and total indices, one panel per output (PNG, atomic write)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from penrisk.io.files import atomic_path
-
-    names = result.input_names
-    k = len(result.outputs)
-    fig = Figure(figsize=(max(6.0, 0.55 * len(names) + 2.5), 2.6 * k + 1.2), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(k, 1, sharex=True, squeeze=False)[:, 0]
-    x = np.arange(len(names))
-    w = 0.38
-    for j, (ax, out) in enumerate(zip(axes, result.outputs)):
-        if result.constant(j):
-            ax.text(0.5, 0.5, f"{out} is constant: indices undefined", transform=ax.transAxes,
-                    ha="center", va="center")
-        else:
-            for off, vals, ci, label in ((-w / 2, result.first_order[j], result.first_ci, "first order"),
-                                         (w / 2, result.total_order[j], result.total_ci, "total")):
-                yerr = None
-                if ci is not None:
-                    yerr = np.abs(np.stack([vals - ci[j, :, 0], ci[j, :, 1] - vals]))
-                    yerr = np.where(np.isfinite(yerr), yerr, 0.0)
-                ax.bar(x + off, vals, w, yerr=yerr, capsize=2, label=label)
-            ax.legend(fontsize=8, loc="upper right")
-        ax.axhline(0.0, color="k", lw=0.6)
-        ax.set_ylabel(f"{out}\nSobol' index")
-        ax.set_ylim(-0.1, 1.1)
-        ax.grid(axis="y", alpha=0.3)
-    axes[-1].set_xticks(x)
-    axes[-1].set_xticklabels(names, rotation=45, ha="right", fontsize=8)
-    design = ", ".join(f"{kk} = {v:g}" for kk, v in result.design.items())
-    fig.suptitle(f"Sobol' indices, terrain {result.terrain}" + (f" ({design})" if design else "")
-                 + f", n = {result.n} ({result.evaluations} impacts)", fontsize=10)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-
-
 __all__ = ["OUTPUTS", "SensitivityError", "SensitivityInput", "SensitivityResult", "cell_config",
-           "evaluate_units", "plot_sensitivity", "sensitivity_inputs", "sobol_sensitivity"]
+           "evaluate_units", "sensitivity_inputs", "sobol_sensitivity"]
