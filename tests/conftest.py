@@ -21,3 +21,44 @@ def pytest_report_header(config):
 @pytest.fixture(scope="session")
 def full_size():
     return FULL
+
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REFERENCE_CONFIG = os.path.join(ROOT, "campaigns", "mml_mars_reference.toml")
+
+
+def small_config(tmp_path, name, samples, extra="", sampler=None):
+    """The reference campaign config at ``samples`` samples, in chunks of 1000, written
+    under ``tmp_path`` (``extra`` appended, ``sampler`` with 4 replicates), loaded."""
+    import re
+
+    from penrisk.campaign import load_campaign
+
+    with open(REFERENCE_CONFIG) as f:
+        text = f.read()
+    text = re.sub(r"(?m)^samples = \d+", f"samples = {samples}", text)
+    text = re.sub(r"(?m)^chunk_size = \d+", "chunk_size = 1000", text)
+    if sampler:
+        text = re.sub(r'(?m)^sampler = "\w+"', f'sampler = "{sampler}"\nreplicates = 4', text)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text + extra)
+    return load_campaign(path)
+
+
+HAND_PRIOR = """\
+[soil]
+rho_kgm3 = 1400.0
+E_Pa = 15e6
+nu = 0.3
+mu = 0.39
+phi_deg = 32.0
+[prior]
+params = ["Cd", "Cms"]
+space = ["log", "log"]
+lower = [0.01, 0.1]
+upper = [100.0, 2000.0]
+mean = [0.3, 3.4]
+cov = [[0.04, 0.01], [0.01, 0.09]]
+"""
+"""A calibrated prior written by hand (the export format of calibrate --export-prior)."""
+

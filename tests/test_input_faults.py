@@ -4,6 +4,7 @@ destroyed a valid drop-test set before validating the new one."""
 
 import numpy as np
 import pytest
+from conftest import HAND_PRIOR
 
 from penrisk.measurements import DropTestError, read_drop_tests, read_soils, write_drop_tests
 
@@ -176,21 +177,7 @@ prior = "prior.toml"
 [terrains.lab]
 soils = {sand = 0.5, fit = 0.5}
 """
-PRIOR = """\
-[soil]
-rho_kgm3 = 1400.0
-E_Pa = 15e6
-nu = 0.3
-mu = 0.39
-phi_deg = 32.0
-[prior]
-params = ["Cd", "Cms"]
-space = ["log", "log"]
-lower = [0.01, 0.1]
-upper = [100.0, 2000.0]
-mean = [0.3, 3.4]
-cov = [[0.04, 0.01], [0.01, 0.09]]
-"""
+PRIOR = HAND_PRIOR
 HUGE = "1" + "0" * 400  # a TOML integer beyond any float
 
 BAD_CONFIGS = {

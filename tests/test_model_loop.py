@@ -212,7 +212,6 @@ def _dataset(path):
 
 def _simulate_rows(ds, model, rows):
     """Each row again through penrisk.simulate: the same impact, built another way."""
-    from penrisk.campaign import load_campaign
     import dataclasses
     depths = []
     for i in rows:

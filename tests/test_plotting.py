@@ -9,7 +9,6 @@ diagnosed with one library candidate.
 """
 
 import dataclasses
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -36,20 +35,9 @@ from penrisk.plotting import (
 )
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = ROOT / "campaigns" / "mml_mars_reference.toml"
+from conftest import small_config  # noqa: E402
+
 PNG = b"\x89PNG\r\n\x1a\n"
-
-
-def _config(tmp, name, samples, extra="", sampler=None):
-    from penrisk.campaign import load_campaign
-    text = REFERENCE.read_text()
-    text = re.sub(r"(?m)^samples = \d+", f"samples = {samples}", text)
-    text = re.sub(r"(?m)^chunk_size = \d+", "chunk_size = 1000", text)
-    if sampler:
-        text = re.sub(r'(?m)^sampler = "\w+"', f'sampler = "{sampler}"\nreplicates = 4', text)
-    path = tmp / f"{name}.toml"
-    path.write_text(text + extra)
-    return load_campaign(path)
 
 
 # ------------------------------------------------------------------------------ inputs
@@ -59,7 +47,7 @@ def campaign(tmp_path_factory):
     """The reference campaign, 400 random samples (100 per terrain)."""
     from penrisk.campaign import run_campaign
     tmp = tmp_path_factory.mktemp("plot_campaign")
-    return run_campaign(_config(tmp, "small", 400), tmp / "small.nc", progress=False)
+    return run_campaign(small_config(tmp, "small", 400), tmp / "small.nc", progress=False)
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +56,7 @@ def sweep(tmp_path_factory):
     from penrisk.campaign import run_campaign
     tmp = tmp_path_factory.mktemp("plot_sweep")
     extra = '\n[design]\n"limiter.f_lim_N" = [15000.0, 24500.0]\n'
-    cfg = _config(tmp, "sweep", 400, extra=extra, sampler="sobol")
+    cfg = small_config(tmp, "sweep", 400, extra=extra, sampler="sobol")
     return run_campaign(cfg, tmp / "sweep.nc", progress=False)
 
 
@@ -82,7 +70,7 @@ def shift(campaign):
 def sensitivity(tmp_path_factory):
     """Sobol' indices of the reference campaign's first terrain, n = 16 (a few hundred impacts)."""
     from penrisk.campaign.sensitivity import sobol_sensitivity
-    cfg = _config(tmp_path_factory.mktemp("plot_sensitivity"), "sens", 400)
+    cfg = small_config(tmp_path_factory.mktemp("plot_sensitivity"), "sens", 400)
     return sobol_sensitivity(cfg, n=16, n_resamples=19)
 
 

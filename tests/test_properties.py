@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import HAND_PRIOR
 import tomli_w
 import xarray as xr
 from hypothesis import HealthCheck, given, reject, settings
@@ -98,23 +99,7 @@ def _series_set() -> dict[str, str]:
 DROP_SETS = {"paper-table5": _files_of(shipped_drop_tests_path("paper-table5")),
              "series": _series_set()}
 
-PRIOR = """\
-[soil]
-rho_kgm3 = 1400.0
-E_Pa = 15e6
-nu = 0.3
-mu = 0.39
-phi_deg = 32.0
-
-[prior]
-params = ["Cd", "Cms"]
-space = ["log", "log"]
-lower = [0.01, 0.1]
-upper = [100.0, 2000.0]
-mean = [0.3, 3.4]
-cov = [[0.04, 0.01], [0.01, 0.09]]
-source = "hand-written for the property tests"
-"""
+PRIOR = HAND_PRIOR + 'source = "hand-written for the property tests"\n'
 
 SMALL = """\
 [campaign]

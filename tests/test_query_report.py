@@ -2,14 +2,14 @@
 every number checked against a plain numpy computation on the dataset."""
 
 import json
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import penrisk.cli
-from penrisk.campaign import load_campaign, run_campaign
+from conftest import small_config
+from penrisk.campaign import run_campaign
 from penrisk.campaign.query import (
     QueryError,
     ResultError,
@@ -22,20 +22,8 @@ from penrisk.campaign.stats import wilson
 from penrisk.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = ROOT / "campaigns" / "mml_mars_reference.toml"
 MODES = ("none", "too_shallow", "too_deep", "over_g", "bottomed", "rock_hit", "numerical")
 F_LIM = [15000.0, 24500.0]
-
-
-def small_config(tmp_path, name, samples, extra="", sampler=None):
-    text = REFERENCE.read_text()
-    text = re.sub(r"(?m)^samples = \d+", f"samples = {samples}", text)
-    text = re.sub(r"(?m)^chunk_size = \d+", "chunk_size = 1000", text)
-    if sampler:
-        text = re.sub(r'(?m)^sampler = "\w+"', f'sampler = "{sampler}"\nreplicates = 4', text)
-    path = tmp_path / f"{name}.toml"
-    path.write_text(text + extra)
-    return load_campaign(path)
 
 
 @pytest.fixture(scope="module")
