@@ -113,7 +113,7 @@ def test_shipped_soils_match_presets():
 
 def test_unknown_shipped_campaign():
     with pytest.raises(DropTestError,
-                       match=r"no shipped campaign 'paper-table' \(did you mean 'paper-table5'"):
+                       match=r"no shipped drop-test set 'paper-table' \(did you mean 'paper-table5'"):
         shipped_drop_tests_path("paper-table")
 
 
@@ -148,7 +148,7 @@ def test_round_trip(tmp_path):
         a.attrs, b.attrs = {}, {}  # campaign_path differs; variable attrs must not
         xr.testing.assert_identical(a, b)
         assert again.attrs["campaign_name"] == ds.attrs["campaign_name"]
-        with pytest.raises(DropTestError, match="already holds a campaign"):
+        with pytest.raises(DropTestError, match="already holds a drop-test set"):
             write_drop_tests(ds, out)
         write_drop_tests(again, out, overwrite=True)
 
@@ -172,7 +172,7 @@ def test_write_table(tmp_path):
 # --------------------------------------------------------------------- error classes
 
 def test_missing_directory(tmp_path):
-    assert "campaign directory does not exist" in error_of(tmp_path / "nowhere")
+    assert "drop-test set directory does not exist" in error_of(tmp_path / "nowhere")
 
 
 def test_missing_file(tmp_path):

@@ -198,3 +198,21 @@ def test_an_effect_file_that_is_no_python_file_is_a_named_error(tmp_path):
     with pytest.raises(EffectError, match="is not a Python file.*--model"):
         load_effects_file(toml)
     assert penrisk.cli.main(["compare", "paper-table5", "--effect-file", str(toml)]) == 2
+
+
+def test_the_fingerprint_covers_a_module_constant_of_a_jitted_hook(tmp_path, monkeypatch):
+    # A module constant is compiled into the kernel as a literal: editing it must change
+    # the variant's cache key, though the hook function's own text is unchanged.
+    import importlib
+
+    from penrisk.effects.effect import Effect
+
+    mod = tmp_path / "const_effect.py"
+    mod.write_text("from penrisk.core.jit import jit\nSCALE = 9.0\n\n\n"
+                   "@jit\ndef force(z, v, z_max, row, theta):\n    return SCALE * z\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = importlib.import_module("const_effect")
+    effect = Effect(name="const_effect", hooks={"extra_force": module.force})
+    before = effect.fingerprint()
+    mod.write_text(mod.read_text().replace("SCALE = 9.0", "SCALE = 8.0"))
+    assert effect.fingerprint() != before

@@ -316,7 +316,7 @@ def test_batch_equals_single_impacts():
 # ---------------------------------------------------------------- step check, divergence
 
 def test_too_large_step_is_refused_with_the_term_and_a_step():
-    with pytest.raises(StepSizeError, match=r"(?s)hard stop .*Use dt <= .* s \(--set solver.dt_s="):
+    with pytest.raises(StepSizeError, match=r"(?s)hard stop .*Use dt <= .* s \(simulate: --set solver.dt_s="):
         penrisk.simulate(_impact(dt=2e-3), trace=False)
 
 

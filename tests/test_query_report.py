@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import penrisk.cli
+from cf_check import cf_problems
 from conftest import small_config
 from penrisk.campaign import run_campaign
 from penrisk.campaign.query import (
@@ -92,6 +93,7 @@ def test_query_numbers_equal_numpy(ds):
         assert float(qd["p_success"].sel(at)) == cell["success"]["p"]
         assert float(qd["depth_m_p99"].sel(at)) == cell["depth_m"]["p99"]
         assert qd["depth_m_p99"].attrs["units"] == "m" and int(qd["n"].sel(at)) == n
+        assert cf_problems(qd) == []
         # failure modes: one count per code, and with the successes they are every sample
         counts = np.bincount(fm, minlength=len(MODES))
         assert {k: v["n"] for k, v in cell["failure_modes"].items()} == \

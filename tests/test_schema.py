@@ -29,8 +29,14 @@ def test_every_quantity_has_udunits_units_and_a_long_name():
 
 
 def test_the_kernel_layout_is_the_schema():
-    assert all(name in SCHEMA for name in layout.INPUTS)
-    assert [q.units for q in (quantity(n) for n in layout.INPUTS)][layout.V0] == "m s-1"
+    from penrisk.core.quantities import IMPACT_RESULTS, KERNEL_SCALE
+
+    # the kernel's hand-written output order, mapped to result names, is the schema's
+    kernel_name = {q: k for q, (k, _) in KERNEL_SCALE.items()}
+    assert [kernel_name.get(q.name, q.name) for q in IMPACT_RESULTS] == list(layout.OUTPUTS)
+    # units written out here, not read from the module under test
+    assert [quantity(n).units for n in ("v0_mps", "k_ll_Npm", "rho_kgm3", "nu", "dt_s")] == [
+        "m s-1", "N m-1", "kg m-3", "1", "s"]
     assert [t[0] for t in layout.TRACE][1:] == [
         "z_m", "v_mps", "y_m", "u_mps", "F_ms_N", "F_dd_N", "F_fr_N", "F_eff_N", "F_LL_N",
         "payload_g", "nose_g"]
@@ -40,9 +46,12 @@ def test_the_kernel_layout_is_the_schema():
 def test_drop_test_columns_use_the_schema_units():
     checked = 0
     for col in (*TEST_COLUMNS, *SOIL_COLUMNS):
-        if col.name in SCHEMA:
-            assert col.units == SCHEMA[col.name].units, col.name
-            checked += 1
+        if not col.units:  # text columns
+            continue
+        name = col.name.removesuffix("_sigma")
+        assert name in SCHEMA, f"drop-test column {col.name} is no quantity of the schema"
+        assert col.units == SCHEMA[name].units, col.name
+        checked += 1
     for col in SERIES_COLUMNS:
         name = "series_t_s" if col.name == "t_s" else f"series_{col.name}"
         assert col.units == SCHEMA[name].units, col.name
@@ -59,13 +68,19 @@ def test_simulate_campaign_and_compare_name_results_alike():
     out = penrisk.simulate_batch({"v0_mps": [5.0, 9.6]}, base=penrisk.Impact(LAB, WF34, 5.0))
     assert set(out.data_vars) == set(RESULTS)
     assert "crush_mm" in RESULTS and "crush_m" not in RESULTS
-    for name in RESULTS:
-        assert out[name].attrs.get("units") == SCHEMA[name].attrs().get("units"), name
+    expected = {"depth_m": "m", "payload_peak_g": "1", "nose_peak_g": "1", "crush_mm": "mm",
+                "t_stop_s": "s", "exposed_length_m": "m", "payload_pulse_s": "s",
+                "energy_residual": "1", "n_steps": "1", "max_step_error_m": "m",
+                "bottomed": None, "timed_out": None, "diverged": None}  # flags: no units
+    assert set(expected) == set(RESULTS)
+    for name, units in expected.items():
+        assert out[name].attrs.get("units") == units, name
+    assert out["payload_peak_g"].attrs["long_name"].endswith("in units of standard gravity")
     assert out["v0_mps"].attrs["units"] == "m s-1"
     np.testing.assert_array_equal(out["v0_mps"].values, [5.0, 9.6])
     r = penrisk.simulate(penrisk.Impact(LAB, WF34, 9.6), trace=False)
     assert r.crush_mm == pytest.approx(float(out["crush_mm"][1]))
-    cfg = load_campaign(penrisk.__path__[0] + "/../../campaigns/mml_mars_reference.toml")
+    cfg = load_campaign("mml_mars_reference")
     attrs = variable_attrs(Plan(cfg))
     for name in ("depth_m", "payload_peak_g", "nose_peak_g", "crush_mm", "t_stop_s"):
         assert attrs[name]["units"] == SCHEMA[name].units == UNITS.get(name, SCHEMA[name].units)
@@ -95,3 +110,19 @@ def test_the_checker_catches_what_was_wrong():
     found = cf_problems(bad)
     assert any("gram" in p for p in found) and any("meanings" in p for p in found)
     assert any("Conventions" in p for p in found)
+
+
+def test_a_batch_row_derives_its_hard_stop_and_step_from_its_own_inputs():
+    # The same impact must give the same row whether it comes from an Impact or a column.
+    import dataclasses
+
+    from penrisk.core.layout import DT, K_STOP
+    from penrisk.rows import impact_row, rows_from_table
+
+    base = penrisk.Impact(LAB, WF34, 9.6, solver=penrisk.Solver(depth_tol_m=1e-6))
+    rows = rows_from_table({"k_ll_Npm": [1e5, 1e7]}, base)
+    for k_ll, row in zip((1e5, 1e7), rows):
+        limiter = dataclasses.replace(LAB.limiter, k_ll_Npm=k_ll)
+        one = impact_row(dataclasses.replace(base, probe=dataclasses.replace(LAB, limiter=limiter)))
+        assert row[K_STOP] == one[K_STOP] == 50.0 * k_ll
+        assert row[DT] == one[DT]

@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from penrisk.core.layout import DT, INPUTS, N_INPUTS
+from penrisk.core.layout import DT, INPUTS, K_LL, K_STOP, N_INPUTS
 from penrisk.core.relations import hard_stop_stiffness
 from penrisk.effects.registry import BASELINE, Model
 from penrisk.parameters import Impact, ParameterError, Probe, Soil
@@ -80,7 +80,11 @@ def rows_from_table(table: Mapping[str, object], base: Impact | None = None,
                     model: Model = BASELINE) -> np.ndarray:
     """Kernel rows from columns: every key of ``INPUTS`` (or an effect parameter name).
 
-    Columns broadcast against each other; a column that is not given comes from ``base``.
+    Columns broadcast against each other; a column that is not given comes from ``base``,
+    except what ``base`` derives from its other inputs, which each row derives from its
+    own: the hard stop from the row's ``k_ll_Npm`` (when the base's limiter does not set
+    it), and the step from the row's stiffness (when the base's solver asks for a
+    ``depth_tol_m``).
     """
     names = list(INPUTS) + model.param_names
     unknown = [k for k in table if k not in names]
@@ -104,7 +108,15 @@ def rows_from_table(table: Mapping[str, object], base: Impact | None = None,
             rows[:, j] = model.theta[j - N_INPUTS]  # an effect parameter: the model's value
         else:
             raise ParameterError(f"impact column {name!r} is missing and no base impact is given")
+    if base is not None:
+        lim = base.probe.limiter
+        # What the base derives from its own inputs is derived again from each row's.
+        if "k_stop_Npm" not in table and lim is not None and lim.k_stop_Npm is None:
+            rows[:, K_STOP] = hard_stop_stiffness(rows[:, K_LL])
     validate_rows(rows)
+    if base is not None and base.solver.depth_tol_m is not None and "dt_s" not in table:
+        from penrisk.core.stepsize import choose_dt
+        rows[:, DT] = choose_dt(rows, base.solver.depth_tol_m, model.stability_terms(rows))
     return rows
 
 

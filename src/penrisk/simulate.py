@@ -224,7 +224,11 @@ def simulate_batch(table: Mapping[str, object] | Sequence[Impact], *, base: Impa
         rows = np.stack([impact_row(i, model) for i in table]) if len(table) else np.empty((0, N_INPUTS))
         given = []
         if t_max_s is None and len(table):
-            t_max_s = table[0].solver.t_max_s
+            t_maxes = {i.solver.t_max_s for i in table}
+            if len(t_maxes) > 1:  # one batch has one give-up time
+                raise ParameterError(f"the impacts have different solver.t_max_s "
+                                     f"{sorted(t_maxes)}: give one t_max_s= for the batch")
+            t_max_s = t_maxes.pop()
     if t_max_s is None:
         t_max_s = base.solver.t_max_s if base is not None else 2.0
     warn_out_of_range(rows)

@@ -297,12 +297,21 @@ class QueryResult(dict):
             for q in ("depth_m", "payload_peak_g"):
                 for k, v in c[q].items():
                     if k.startswith("p") or k in ("min", "max", "mean"):
-                        put(f"{q}_{k}", c, v, {**quantity_attrs(q),
-                                               "cell_methods": f"sample: {k}"})
-        coords = {"terrain": ("terrain", np.array(terrains, dtype=str)),
-                  "design": ("design", np.array(designs, dtype=np.int64))}
-        attrs = {k: self[k] for k in ("campaign", "samples", "sampler", "confidence_interval",
-                                      "confidence_level") if k in self}
+                        what = {"min": "smallest", "max": "largest", "mean": "mean"}.get(
+                            k, f"{k[1:]}th percentile")
+                        base = quantity_attrs(q)
+                        put(f"{q}_{k}", c, v, {**base, "long_name": f"{what} of the "
+                                               f"{base['long_name']} over the cell's samples"})
+        coords = {"terrain": ("terrain", np.array(terrains, dtype=str), {"long_name": "terrain"}),
+                  "design": ("design", np.array(designs, dtype=np.int64),
+                             {"long_name": "design index (grid over [design])"})}
+        from penrisk import __version__
+        from penrisk.core.quantities import dataset_attrs
+        attrs = dataset_attrs(f"penrisk query of campaign {self.get('campaign', '')}",
+                              f"penrisk {__version__} query")
+        attrs.update({k: self[k] for k in ("campaign", "samples", "sampler",
+                                           "confidence_interval", "confidence_level")
+                      if k in self})
         return xr.Dataset(data, coords=coords, attrs=attrs)
 
 

@@ -1,10 +1,10 @@
-"""``penrisk calibrate``: fit Cd and Cms per soil (and effect parameters) to a campaign."""
+"""``penrisk calibrate``: fit Cd and Cms per soil (and effect parameters) to a drop-test set."""
 
 from __future__ import annotations
 
-HELP = "fit Cd, Cms per soil and effect parameters to a drop-test campaign"
+HELP = "fit Cd, Cms per soil and effect parameters to a drop-test set"
 DESCRIPTION = """\
-Fit the model to everything a drop-test campaign measured (depths, peak g, crush, and the
+Fit the model to everything a drop-test set measured (depths, peak g, crush, and the
 time series where present) by weighted least squares: Cd and Cms of every soil tested,
 plus the parameters of every effect switched on (--effect NAME, --effect-file FILE.py).
 Each measurement is weighted by its uncertainty: the <name>_sigma column where given,
@@ -33,7 +33,7 @@ The model to fit is named as in every command: --effect, --effect-file, --model,
 --set EFFECT.PARAM=VALUE; its values (and a model file's fitted soils) are where the fit
 starts.
 
-CAMPAIGN_DIR is a campaign directory or the name of a shipped campaign.
+DROP_TESTS is a drop-test set directory or the name of a shipped drop-test set.
 
 examples:
   penrisk calibrate paper-table5
@@ -45,8 +45,8 @@ examples:
 
 
 def configure(p):
-    p.add_argument("campaign", metavar="CAMPAIGN_DIR",
-                   help="campaign directory, or the name of a shipped campaign")
+    p.add_argument("campaign", metavar="DROP_TESTS",
+                   help="drop-test set directory, or the name of a shipped drop-test set")
     from penrisk.cli.model_options import add_model_arguments
     add_model_arguments(p, what="the model to fit (its values are where the fit starts)")
     add_common(p)
@@ -91,7 +91,7 @@ def parse_cv(text):
 def run(args) -> int:
     from penrisk.calibration import calibrate, plot_calibration
     from penrisk.cli import CLIError
-    from penrisk.cli.compare import resolve_campaign
+    from penrisk.cli.compare import resolve_drop_tests
     from penrisk.cli import check_outputs
     from penrisk.cli.model_options import model_from_args
     from penrisk.io.files import write_json
@@ -100,7 +100,7 @@ def run(args) -> int:
     if args.dt is not None and not args.dt > 0:
         raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
     cv = parse_cv(args.cv)
-    path = resolve_campaign(args.campaign)
+    path = resolve_drop_tests(args.campaign)
     check_outputs(args.export_soils, args.export_prior, args.export_model,
                   json=args.json, plot=args.plot)
     if args.prior_soil and not args.export_prior:

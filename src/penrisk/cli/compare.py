@@ -1,18 +1,18 @@
-"""``penrisk compare``: predict every test of a campaign and hold it against the measurements."""
+"""``penrisk compare``: predict every test of a drop-test set and hold it against the measurements."""
 
 from __future__ import annotations
 
-HELP = "compare a drop-test campaign with the model, test by test"
+HELP = "compare a drop-test set with the model, test by test"
 DESCRIPTION = """\
-Predict every test of a drop-test campaign in one kernel call and show, test by test,
+Predict every test of a drop-test set in one kernel call and show, test by test,
 measured against predicted depth, payload peak g and limiter crush, the RMSE of each
-measured quantity and, where the campaign has time series, measured and predicted traces
+measured quantity and, where the set has time series, measured and predicted traces
 overlaid (--plot).  Where a soil has an S_number (soils.csv), Young's empirical depth is
 shown beside the model as an independent cross-check.  A test whose prediction diverged or
 timed out is flagged and left out of the RMSE.
 
-CAMPAIGN_DIR is a campaign directory (tests.csv, soils.csv, optional series/; see
-penrisk.measurements.droptests), or the name of a campaign shipped with penrisk.
+DROP_TESTS is a drop-test set directory (tests.csv, soils.csv, optional series/; see
+penrisk.measurements.droptests), or the name of a drop-test set shipped with penrisk.
 
 examples:
   penrisk compare paper-table5
@@ -24,8 +24,8 @@ examples:
 
 
 def configure(p):
-    p.add_argument("campaign", metavar="CAMPAIGN_DIR",
-                   help="campaign directory, or the name of a shipped campaign "
+    p.add_argument("campaign", metavar="DROP_TESTS",
+                   help="drop-test set directory, or the name of a shipped drop-test set "
                         "(e.g. paper-table5)")
     p.add_argument("--json", metavar="FILE", help="write the comparison as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="draw measured against predicted (PNG)")
@@ -35,8 +35,8 @@ def configure(p):
                    help="RK23 step [s] (default 1e-5)")
 
 
-def resolve_campaign(text: str):
-    """The directory of ``text``: an existing directory, else a shipped campaign's name."""
+def resolve_drop_tests(text: str):
+    """The directory of ``text``: an existing directory, else a shipped drop-test set's name."""
     from pathlib import Path
 
     from penrisk.cli import CLIError
@@ -50,9 +50,9 @@ def resolve_campaign(text: str):
         return shipped_drop_tests_path(text)
     from penrisk._util import did_you_mean
     what = "is not a directory" if path.exists() else "does not exist"
-    raise CLIError(f"campaign directory {text} ({path.resolve()}) {what}, and {text!r} is "
-                   f"not the name of a shipped campaign{did_you_mean(text, names)}; "
-                   f"shipped campaigns: {', '.join(names) or '(none)'}")
+    raise CLIError(f"drop-test set directory {text} ({path.resolve()}) {what}, and {text!r} is "
+                   f"not the name of a shipped drop-test set{did_you_mean(text, names)}; "
+                   f"shipped drop-test sets: {', '.join(names) or '(none)'}")
 
 
 def run(args) -> int:
@@ -64,7 +64,7 @@ def run(args) -> int:
 
     if not args.dt > 0:
         raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
-    path = resolve_campaign(args.campaign)
+    path = resolve_drop_tests(args.campaign)
     check_outputs(json=args.json, plot=args.plot)
     model, model_file = model_from_args(args)
     ds = read_drop_tests(path)

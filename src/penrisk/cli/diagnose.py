@@ -5,7 +5,7 @@ from __future__ import annotations
 HELP = "find what the model misses: residual trends, effects ranked by cross-validation"
 DESCRIPTION = """\
 Calibrate a base model (the baseline, or the model named by --effect, --effect-file,
---model and --set) to a drop-test campaign and show where it fails: the trends of its
+--model and --set) to a drop-test set and show where it fails: the trends of its
 residuals with impact velocity, depth, soil, mass, limiter and stones, and over time
 within the traces.  Then try every effect of the library that is not already on (and
 every effect of --candidate-file) on top of it, each recalibrated with the soil
@@ -19,7 +19,7 @@ v, z^2, z v, v^2, z^3, z^2 v, z v^2, v^3): from the accelerometer traces where t
 any, else from the summary values; so an effect that is not in the library still shows
 its shape.  Ends with a plain verdict.
 
-CAMPAIGN_DIR is a campaign directory or the name of a shipped campaign.
+DROP_TESTS is a drop-test set directory or the name of a shipped drop-test set.
 
 examples:
   penrisk diagnose paper-table5 --cv 5
@@ -31,8 +31,8 @@ examples:
 
 def configure(p):
     from penrisk.cli.calibrate import add_common
-    p.add_argument("campaign", metavar="CAMPAIGN_DIR",
-                   help="campaign directory, or the name of a shipped campaign")
+    p.add_argument("campaign", metavar="DROP_TESTS",
+                   help="drop-test set directory, or the name of a shipped drop-test set")
     from penrisk.cli.model_options import add_model_arguments
     add_model_arguments(p, what="the base model (what is still missing from it is diagnosed)")
     p.add_argument("--candidate-file", dest="candidate_files", action="append", default=[],
@@ -56,7 +56,7 @@ def run(args) -> int:
     from penrisk.cli.calibrate import parse_cv
     from penrisk.cli.model_options import model_from_args
     from penrisk.effects.user import load_effects_file
-    from penrisk.cli.compare import resolve_campaign
+    from penrisk.cli.compare import resolve_drop_tests
     from penrisk.io.files import write_json
     from penrisk.measurements import read_drop_tests
 
@@ -66,7 +66,7 @@ def run(args) -> int:
     if cv is None:
         raise CLIError("--cv none: diagnose ranks candidates by their cross-validated score; "
                        "give loo or K")
-    path = resolve_campaign(args.campaign)
+    path = resolve_drop_tests(args.campaign)
     check_outputs(json=args.json, plot=args.plot)
     base, base_file = model_from_args(args)
     extra = [e for f in args.candidate_files for e in load_effects_file(f)]

@@ -714,11 +714,14 @@ def effect_rates(rows, z_top, out):
         r = rows[i]
         row = row_values(r, (0, 0, 1))
         theta = theta_values(r, (0, 0, 1))
-        radius = 0.5 * r[DIAM]
-        area = math.pi * radius * radius
-        f_ms0 = r[CMS] * r[RHO] * r[GRAV] * area
-        drag_b = r[CD] * r[RHO] * area
         v0 = r[V0]
+        # The bearing and drag areas the kernel uses: a rock riding on the nose widens them.
+        _v, _m, bearing_radius, face = rock_collision(
+            v0, r[HAS_LL] == 0.0, r[M_PRIM], r[M_PL], 0.5 * r[DIAM], r[ROCK_D], r[ROCK_M],
+            r[ROCK_BLUNT])
+        area = math.pi * bearing_radius * bearing_radius
+        f_ms0 = face * r[CMS] * r[RHO] * r[GRAV] * area
+        drag_b = face * r[CD] * r[RHO] * area
         k_max = 0.0
         c_max = 0.0
         hz = 1e-4 * z_top[i] + 1e-9

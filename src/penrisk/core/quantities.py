@@ -122,6 +122,9 @@ OTHER_INPUTS = (
     _q("S_number", "1", "Young's soil penetrability index S", 0, _INF),
     _q("cohesion_Pa", "Pa", "soil cohesion", 0, _INF),
     _q("rock_density_kgm3", "kg m-3", "rock density", 0, _INF),
+    _q("stroke_mm", "mm", "usable crush stroke of the load limiter", 0, _INF,
+       "as drop-test tables give it; the kernel reads stroke_m"),
+    _q("stone_diameter_m", "m", "diameter of the stones at a drop test's impact site", 0, _INF),
     _q("t_max_s", "s", "give-up time of one impact", 0, _INF),
     _q("depth_tol_m", "m", "depth tolerance that chooses the step", 0, _INF),
 )

@@ -138,4 +138,7 @@ def check_step(rows: np.ndarray, labels=None, extra: dict | None = None) -> None
         head = ("dt is too large for " + problems[0] if len(problems) == 1 else
                 f"dt is too large for {len(problems)} terms of the model:\n  - "
                 + "\n  - ".join(problems))
-        raise StepSizeError(f"{head}\nUse dt <= {smallest:.2g} s (--set solver.dt_s={smallest:.2g})")
+        x = f"{smallest:.2g}"
+        raise StepSizeError(f"{head}\nUse dt <= {x} s (simulate: --set solver.dt_s={x}; "
+                            f"compare, calibrate, diagnose: --dt {x}; a campaign: [solver] "
+                            f"dt_s = {x}, or depth_tol_m; Python: Solver(dt_s={x}))")

@@ -55,7 +55,7 @@ import numpy as np
 
 from penrisk.core.forces import FRICTION_BAND_MPS
 from penrisk.core.layout import DT, F_LIM, HAS_LL, K_LL, K_STOP, M_PL, M_PRIM
-from penrisk.core.stability import SAFETY, max_stable_dt, stiffness_rates
+from penrisk.core.stability import SAFETY, StepSizeError, max_stable_dt, stiffness_rates
 
 BASE_DT_S = 1e-5
 """Every chosen step is ``BASE_DT_S * 2**k`` [s]: the default step and its binary multiples."""
@@ -114,9 +114,10 @@ def choose_dt(rows: np.ndarray, depth_tol_m: float = 1e-6, extra: dict | None = 
     """
     rows = np.asarray(rows, dtype=np.float64)
     if rows.ndim != 2:
-        raise ValueError(f"rows must be a 2-D array of kernel input rows, got shape {rows.shape}")
+        raise StepSizeError(f"rows must be a 2-D array of kernel input rows, got shape "
+                            f"{rows.shape}")
     if not (depth_tol_m > 0 and np.isfinite(depth_tol_m)):
-        raise ValueError(f"depth_tol_m = {depth_tol_m!r} must be a positive number [m]")
+        raise StepSizeError(f"depth_tol_m = {depth_tol_m!r} must be a positive number [m]")
     if len(rows) == 0:
         return np.empty(0)
     cap = largest_stable_dt(rows, extra)

@@ -81,6 +81,7 @@ class Effect:
         """
         src = f"{self.name}|{self.signature}|{sorted(self.hooks)}|{self.params}"
         for fn in self.hooks.values():
+            fn = getattr(fn, "py_func", fn)  # a numba dispatcher: its Python function
             try:
                 src += Path(inspect.getsourcefile(fn)).read_text()
             except (OSError, TypeError):

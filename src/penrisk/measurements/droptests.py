@@ -1,6 +1,6 @@
 """Drop-test measurement campaigns: a directory of hand-written CSV files <-> one Dataset.
 
-A campaign directory holds
+A drop-test set directory holds
 
 ``tests.csv``
     One row per drop test. Required columns: ``test_id`` (any unique text), ``soil``,
@@ -58,7 +58,7 @@ import numpy as np
 import xarray as xr
 
 from penrisk._util import did_you_mean
-from penrisk.core.quantities import dataset_attrs, flag_attrs
+from penrisk.core.quantities import SCHEMA, dataset_attrs, flag_attrs
 from penrisk.core.relations import follows_jaky, jaky_k0
 from penrisk.parameters import G_EARTH, Impact, LoadLimiter, ParameterError, Probe, Soil, Solver
 from penrisk.presets.probes import LAB
@@ -86,7 +86,7 @@ and every penetration stops long before it); a later one is almost surely millis
 
 
 class DropTestError(InputError):
-    """A campaign directory is missing, malformed or physically impossible.
+    """A drop-test set directory is missing, malformed or physically impossible.
 
     ``problems`` lists every problem found; the message is the one problem, or all of them.
     """
@@ -465,7 +465,7 @@ def read_soils(path) -> dict[str, Soil]:
     Parameters
     ----------
     path : str or path-like
-        The campaign directory, or the ``soils.csv`` file itself.
+        The drop-test set directory, or the ``soils.csv`` file itself.
 
     Returns
     -------
@@ -571,7 +571,11 @@ def _check_time_axis(table: _Table, where: list[str], t: list[float],
 def _attrs(col: _Column) -> dict[str, str]:
     if not col.units:  # text: CF gives strings no units
         return {"long_name": col.long_name}
-    return {"units": col.units, "long_name": col.long_name}
+    # A quantity of the schema has the schema's units, whatever the column table says
+    # (tests/test_schema.py holds the two equal); a *_sigma has its quantity's.
+    name = col.name.removesuffix("_sigma")
+    units = SCHEMA[name].units if name in SCHEMA else col.units
+    return {"units": units, "long_name": col.long_name}
 
 
 def _version() -> str:
@@ -587,12 +591,12 @@ def as_drop_tests(ds_or_path) -> xr.Dataset:
 
 
 def read_drop_tests(path) -> xr.Dataset:
-    """Read a drop-test campaign directory into one :class:`xarray.Dataset`.
+    """Read a drop-test drop-test set directory into one :class:`xarray.Dataset`.
 
     Parameters
     ----------
     path : str or path-like
-        The campaign directory (``tests.csv``, ``soils.csv``, optional ``series/``).
+        The drop-test set directory (``tests.csv``, ``soils.csv``, optional ``series/``).
 
     Returns
     -------
@@ -618,7 +622,7 @@ def read_drop_tests(path) -> xr.Dataset:
     """
     path = pathlib.Path(path)
     if not path.is_dir():
-        raise DropTestError(f"{path}: campaign directory does not exist (it should hold "
+        raise DropTestError(f"{path}: drop-test set directory does not exist (it should hold "
                             f"{TESTS_CSV}, {SOILS_CSV} and optionally {SERIES_DIR}/)")
     problems: list[str] = []
     tests = _parse_tests(path / TESTS_CSV, problems)
@@ -886,7 +890,7 @@ def _rows_from_dataset(ds: xr.Dataset):
 
 def write_drop_tests(ds_or_table, path, *, soils: Mapping[str, Soil] | None = None,
                    overwrite: bool = False) -> pathlib.Path:
-    """Write a campaign directory (``tests.csv``, ``soils.csv``, ``series/``).
+    """Write a drop-test set directory (``tests.csv``, ``soils.csv``, ``series/``).
 
     Parameters
     ----------
@@ -898,7 +902,7 @@ def write_drop_tests(ds_or_table, path, *, soils: Mapping[str, Soil] | None = No
         :class:`~penrisk.parameters.Soil`) and optionally ``"series"`` (test id -> mapping
         of ``t_s``, ``payload_g``, ... to 1-D arrays).
     path : str or path-like
-        The campaign directory; created if missing.
+        The drop-test set directory; created if missing.
     soils : mapping of str to Soil, optional
         Write these soils to ``soils.csv`` instead of the dataset's or table's own.
     overwrite : bool
@@ -941,10 +945,10 @@ def write_drop_tests(ds_or_table, path, *, soils: Mapping[str, Soil] | None = No
     old_series = sorted(series_dir.glob("*.csv")) if series_dir.is_dir() else []
     if (existing or old_series) and not overwrite:
         found = ", ".join(p.name for p in existing + old_series)
-        raise DropTestError(f"{path}: already holds a campaign ({found}); pass "
+        raise DropTestError(f"{path}: already holds a drop-test set ({found}); pass "
                             f"overwrite=True to replace it")
     if path.exists() and not path.is_dir():
-        raise DropTestError(f"{path}: exists and is not a directory; a campaign is a directory "
+        raise DropTestError(f"{path}: exists and is not a directory; a drop-test set is a directory "
                             f"({TESTS_CSV}, {SOILS_CSV}, {SERIES_DIR}/)")
     if series and series_dir.exists() and not series_dir.is_dir():
         raise DropTestError(f"{series_dir}: is not a directory; {SERIES_DIR}/ must be a "
@@ -1014,7 +1018,7 @@ def shipped_drop_test_names() -> list[str]:
 
 
 def shipped_drop_tests_path(name: str = "paper-table5") -> pathlib.Path:
-    """The directory of a campaign shipped with penrisk (package data).
+    """The directory of a drop-test set shipped with penrisk (package data).
 
     Parameters
     ----------
@@ -1030,9 +1034,9 @@ def shipped_drop_tests_path(name: str = "paper-table5") -> pathlib.Path:
     candidate = root / name
     if not candidate.is_dir():
         names = shipped_drop_test_names()
-        raise DropTestError(f"no shipped campaign {name!r}{did_you_mean(name, names)}; "
-                            f"shipped campaigns: {', '.join(names)}")
+        raise DropTestError(f"no shipped drop-test set {name!r}{did_you_mean(name, names)}; "
+                            f"shipped drop-test sets: {', '.join(names)}")
     if not isinstance(candidate, pathlib.Path):
-        raise DropTestError(f"shipped campaign {name!r} is inside an archive ({candidate}); "
+        raise DropTestError(f"shipped drop-test set {name!r} is inside an archive ({candidate}); "
                             f"install penrisk unzipped to read it")
     return candidate
