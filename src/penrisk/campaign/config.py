@@ -731,14 +731,21 @@ def _prior_class(name: str, prior_path: Path, where: str):
     if any(sp not in ("log", "linear") for sp in space):
         raise CampaignConfigError(f"{where}.prior: {prior_path}: each space is \"log\" or \"linear\"")
     mtab = d.get("model", {})
-    if not isinstance(mtab, dict) or not all(
-            isinstance(v, list) and all(isinstance(x, str) for x in v)
-            for v in (mtab.get("effects", []), mtab.get("effect_files", []))):
+
+    def _file_entry(x):  # a path, or {path, sha256} as calibrate --export-prior writes it
+        return isinstance(x, str) or (isinstance(x, dict) and isinstance(x.get("path"), str))
+
+    if not isinstance(mtab, dict) or not (
+            isinstance(mtab.get("effects", []), list)
+            and all(isinstance(x, str) for x in mtab.get("effects", []))
+            and isinstance(mtab.get("effect_files", []), list)
+            and all(_file_entry(x) for x in mtab.get("effect_files", []))):
         raise CampaignConfigError(f"{where}.prior: {prior_path}: [model] must be a table with "
-                                  "effects and effect_files lists of names and paths, got "
-                                  f"{mtab!r}")
-    _effect_file_paths(mtab.get("effect_files", []), f"{where}.prior: {prior_path}: "
-                       "model.effect_files")
+                                  "effects (a list of names) and effect_files (a list of paths, "
+                                  f"or of {{path, sha256}}), got {mtab!r}")
+    _effect_file_paths([x if isinstance(x, str) else x["path"]
+                        for x in mtab.get("effect_files", [])],
+                       f"{where}.prior: {prior_path}: model.effect_files")
     try:
         effects = load_effect_files(mtab.get("effect_files", []), prior_path.parent,
                                     f"{where}.prior {prior_path}")

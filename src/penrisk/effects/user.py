@@ -73,9 +73,9 @@ def load_effects_file(path: str | Path) -> list[Effect]:
                           "file declaring @penrisk.effect functions (a calibrated model "
                           "file .toml goes to --model)")
     module = _import_file(path)
-    # Only the effects this file declares: an Effect it imports (a shipped one) is not its own.
+    # Only the user effects this file declares: a shipped Effect it imports is not its own.
     effects = [v for v in vars(module).values()
-               if isinstance(v, Effect) and v.source_file == str(path)]
+               if isinstance(v, Effect) and v.signature == "zvt" and v.source_file is not None]
     if not effects:
         raise EffectError(f"effect file {path} declares no effect: decorate a function with "
                           "@penrisk.effect(name=..., params={...})")
