@@ -137,9 +137,41 @@ def test_cli_diagnose_paper_table5(tmp_path, capsys, monkeypatch):
     assert "cross-validated" in capsys.readouterr().err
 
 
+def _notebook_outputs_hold(nb):
+    outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
+                      for o in c.get("outputs", []))
+    assert "depth_hardening" in outputs and "verdict" in outputs.lower()
+    images = sum(1 for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+                 if "image/png" in o.get("data", {}))
+    assert images >= 3
+    assert not [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+                if o.get("output_type") == "error"]
+
+
 def test_notebook_runs(tmp_path, monkeypatch):
+    """Executes the whole notebook at PENRISK_TEST_SIZE=full (about 9 minutes).  At the CI
+    size it checks the committed, executed notebook instead: its stored outputs, and that
+    every name it imports from penrisk still exists (what a rename would break)."""
+    import ast
+    import importlib
+    import importlib.util
     import os
     nbformat = pytest.importorskip("nbformat")
+    if not FULL:
+        nb = nbformat.read(NOTEBOOK, as_version=4)
+        _notebook_outputs_hold(nb)
+        for cell in nb.cells:
+            if cell.cell_type != "code":
+                continue
+            code = "\n".join(ln for ln in cell.source.splitlines()
+                             if not ln.lstrip().startswith(("%", "!")))
+            for node in ast.walk(ast.parse(code)):
+                if isinstance(node, ast.ImportFrom) and node.module.startswith("penrisk"):
+                    module = importlib.import_module(node.module)
+                    for alias in node.names:
+                        assert hasattr(module, alias.name) or importlib.util.find_spec(
+                            f"{node.module}.{alias.name}"), f"{node.module}.{alias.name}"
+        return
     nbclient = pytest.importorskip("nbclient")
     # the kernel runs in tmp_path: give it penrisk's src by absolute path
     src = str(NOTEBOOK.parents[1] / "src")
@@ -149,9 +181,4 @@ def test_notebook_runs(tmp_path, monkeypatch):
     client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
                                      resources={"metadata": {"path": str(tmp_path)}})
     client.execute()
-    outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                      for o in c.get("outputs", []))
-    assert "depth_hardening" in outputs and "verdict" in outputs.lower()
-    images = sum(1 for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
-                 if "image/png" in o.get("data", {}))
-    assert images >= 3
+    _notebook_outputs_hold(nb)
