@@ -1,5 +1,5 @@
-"""The benchmark's alternatives compute the same model as the kernel; choose_dt keeps its
-promise; run_bench returns every figure issue 5 names.  No timing is asserted here."""
+"""The benchmark's alternatives compute the same model as the kernel; run_bench returns every
+figure issues 5 and 13 name.  No timing is asserted here."""
 
 import numpy as np
 import pytest
@@ -9,7 +9,6 @@ from penrisk.core.layout import DT, N_INPUTS
 from penrisk.core.stability import SAFETY, check_step, max_stable_dt
 from penrisk.presets import LAB, MARS_DEM, MML, WF34
 from penrisk.simulate import rows_from_table
-from penrisk.core.stepsize import BASE_DT_S, choose_dt, estimated_depth_error
 
 LAB_V0 = np.array([3.0, 6.5, 9.6, 10.0])
 MML_V0 = np.array([40.0, 50.0, 60.0])  # 60 m/s bottoms the limiter out
@@ -99,51 +98,11 @@ def test_c_loop_depth_hardening_variant_agrees(c_loop):
     assert rows.shape[1] == N_INPUTS + 1
 
 
-# ---------------------------------------------------------------- choose_dt
-
-@pytest.mark.parametrize("tol", [1e-6, 1e-8])
-@pytest.mark.parametrize("case", ["lab", "mml"])
-def test_choose_dt_meets_its_tolerance(case, tol):
-    v0s = np.linspace(3.0, 10.0, 8) if case == "lab" else np.linspace(40.0, 60.0, 6)
-    rows = _rows(LAB, WF34, v0s) if case == "lab" else _rows(MML, MARS_DEM, v0s)
-    dt = choose_dt(rows, tol)
-    # Steps of the form 1e-5 * 2^k, stable with the safety margin, accepted by the check.
-    k = np.log2(dt / BASE_DT_S)
-    np.testing.assert_allclose(k, np.round(k), atol=1e-9)
-    assert np.all(dt <= SAFETY * max_stable_dt(rows) * (1 + 1e-12))
-    chosen = rows.copy()
-    chosen[:, DT] = dt
-    check_step(chosen)
-    assert np.all(estimated_depth_error(rows, dt) <= tol)
-    # Realised depth error against a reference four times finer than the finest step.
-    ref = rows.copy()
-    ref[:, DT] = min(dt.min() / 4, 5e-7)
-    err = np.abs(_kernel(chosen)["depth_m"] - _kernel(ref)["depth_m"])
-    assert np.all(err <= tol), (dt, err)
-
-
-def test_choose_dt_takes_the_largest_admissible_step():
-    rows = _rows(LAB, WF34, [3.0, 10.0])
-    dt = choose_dt(rows, 1e-6)
-    assert np.all(dt > 1e-5)  # the lab probe's step is neither stability- nor accuracy-bound
-    # Doubling any chosen step breaks either the stability margin or the error estimate.
-    bigger = 2 * dt
-    too_big = (bigger > SAFETY * max_stable_dt(rows)) | (estimated_depth_error(rows, bigger) > 1e-6)
-    from penrisk.core.stepsize import largest_stable_dt
-    too_big |= bigger > largest_stable_dt(rows)
-    assert too_big.all()
-
-
-def test_choose_dt_rejects_a_bad_tolerance():
-    with pytest.raises(ValueError, match="depth_tol_m"):
-        choose_dt(_rows(LAB, WF34, [5.0]), 0.0)
-
-
 # ---------------------------------------------------------------- run_bench
 
 REQUIRED = ["kernel_ns_per_step_1thread", "kernel_ns_per_step_all_threads",
             "kernel_us_per_impact_1thread", "scipy_us_per_impact", "numpy_us_per_impact",
-            "threads", "depth_error_m"]
+            "steps_per_impact_mml", "campaign_1e6_s", "threads", "depth_error_m"]
 
 
 def test_run_bench_returns_every_required_key(tmp_path):
@@ -163,7 +122,13 @@ def test_run_bench_returns_every_required_key(tmp_path):
     assert r["threads"] >= 1
     assert r["depth_error_m"]["numpy"] == pytest.approx(r["depth_error_m"]["kernel"], abs=1e-12)
     names = [t["name"] for t in r["targets"]]
-    assert len(names) == 8 and all(t["met"] in (True, False, None) for t in r["targets"])
+    assert len(names) == 10 and all(t["met"] in (True, False, None) for t in r["targets"])
+    # the step control takes fewer steps than the fixed 1e-5 s, and the bench checked its
+    # accuracy against dt = 1e-6 s
+    sc = r["step_control"]
+    for case in ("mml_default", "mml_campaign", "lab"):
+        assert sc[case]["steps_per_impact"] < sc[case]["steps_per_impact_fixed"]
+        assert sc[case]["max_depth_error_m"] <= sc[case]["depth_tol_m"]
     text = format_report(r)
     assert "PASS" in text or "SHORT" in text
     path = tmp_path / "bench.json"

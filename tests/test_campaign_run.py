@@ -254,22 +254,28 @@ def test_dask_workers_run_one_numba_thread_and_leave_this_process_alone(tmp_path
     assert numba.config.NUMBA_NUM_THREADS >= 1
 
 
-def test_step_per_sample_from_a_depth_tolerance(tmp_path, reference_run):
-    """[solver] depth_tol_m picks each sample's step; depths stay within the tolerance."""
-    cfg_path, _, (ref, _) = reference_run
-    text = cfg_path.read_text().replace("dt_s = 1e-5", "depth_tol_m = 1e-6")
-    path = tmp_path / "tol.toml"
-    path.write_text(text)
-    cfg = load_campaign(path).with_overrides(samples=400)
-    run_campaign(cfg, tmp_path / "tol.nc", progress=False)
-    data, _ = _data(tmp_path / "tol.nc")
-    k = np.log2(data["dt_s"] / 1e-5)
-    np.testing.assert_allclose(k, np.round(k), atol=1e-9)
-    # A bottomed limiter slams into its hard stop (k_stop = 50 k_LL), a kink the error bound
-    # does not cover: there even 1e-5 s is off by ~1e-4 m. Such a landing fails anyway.
-    ok = ~(data["timed_out"] | data["diverged"] | data["bottomed"]).astype(bool)
-    assert ok.sum() > 200
-    np.testing.assert_allclose(data["depth_m"][ok], ref["depth_m"][:400][ok], rtol=0, atol=1e-6)
+def test_the_shipped_tolerances_hold_against_a_fine_fixed_step(tmp_path, reference_run):
+    """The reference config's [solver] tolerances (depth 1e-4 m, peaks 1 %) choose each
+    sample's steps; against the same samples on a fixed 1e-6 s step they hold, and the
+    result keeps the steps each sample took and the tolerances."""
+    cfg_path, _, (ref, attrs) = reference_run
+    assert attrs["solver_depth_tol_m"] == 1e-4 and attrs["solver_peak_rel_tol"] == 0.01
+    assert (ref["dt_min_s"] < ref["dt_max_s"]).all() and not ref["tolerance_missed"].any()
+    text = cfg_path.read_text()
+    assert "depth_tol_m = 1e-4\npeak_rel_tol = 0.01\n" in text
+    path = tmp_path / "fine.toml"
+    path.write_text(text.replace("depth_tol_m = 1e-4\npeak_rel_tol = 0.01\n", "dt_s = 1e-6\n"))
+    n = 300
+    cfg = load_campaign(path).with_overrides(samples=n)
+    run_campaign(cfg, tmp_path / "fine.nc", progress=False)
+    fine, fine_attrs = _data(tmp_path / "fine.nc")
+    assert fine_attrs["solver_dt_s"] == 1e-6 and (fine["dt_min_s"] == 1e-6).all()
+    ok = ~(fine["timed_out"] | fine["diverged"]).astype(bool)
+    assert ok.sum() > 250 and fine["bottomed"].any() and fine["rock_hit"].any()
+    np.testing.assert_allclose(ref["depth_m"][:n][ok], fine["depth_m"][ok], rtol=0, atol=1e-4)
+    for peak in ("payload_peak_g", "nose_peak_g"):
+        np.testing.assert_allclose(ref[peak][:n][ok], fine[peak][ok], rtol=0.01)
+    assert ref["n_steps"][:n].mean() < fine["n_steps"].mean() / 50
 
 
 def test_run_command_prints_the_answer_and_refuses_bad_arguments(tmp_path, capsys):

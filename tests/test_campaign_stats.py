@@ -128,7 +128,8 @@ def _coverage(cfg, p_true, repeats):
     covered = 0
     for r in range(repeats):
         out = compute_chunk(cfg.with_overrides(seed=1000 + r), 0, cfg.samples)
-        assert (out["dt_s"] == 1e-5).all()  # the step of the reference simulation
+        # the step of the reference simulation, every step
+        assert (out["dt_min_s"] == 1e-5).all() and (out["dt_max_s"] == 1e-5).all()
         _, lo, hi = success_interval(out["success"], out["replicate"], cfg.sampler)
         covered += lo <= p_true <= hi
     return covered / repeats

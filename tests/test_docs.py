@@ -72,7 +72,6 @@ API_OBJECTS = {
                             "penrisk.core.forces.friction_force",
                             "penrisk.core.forces.limiter_force"),
     "penrisk.core.stability": ("penrisk.core.stability.check_step",),
-    "penrisk.core.stepsize": ("penrisk.core.stepsize.choose_dt",),
     "penrisk.core.layout": (),
 }
 

@@ -135,8 +135,10 @@ def test_a_user_effect_cannot_take_a_library_name(tmp_path):
 
 def test_the_step_check_covers_the_effects_switched_on():
     """Cohesion at its upper bound is a stiff damper inside the friction band: the check
-    measures it from the variant's kernel and refuses the default step.  The rate is held
-    against the derivative written out here: F_c = 9 c A v / 1e-3 m/s in the band."""
+    measures it from the variant's kernel and refuses a fixed 1e-5 s step.  The rate is held
+    against the derivative written out here: F_c = 9 c A v / 1e-3 m/s in the band.  The
+    step control (the default) needs no check: it runs, and agrees with the stable fixed
+    step."""
     import math
 
     from penrisk.core.stability import StepSizeError
@@ -145,7 +147,7 @@ def test_the_step_check_covers_the_effects_switched_on():
 
     c = 1e5
     model = penrisk.Model(["cohesion"], {"cohesion.c": c})
-    impact = penrisk.Impact(MML, MARS_DEM, 50.0)
+    impact = penrisk.Impact(MML, MARS_DEM, 50.0, solver=penrisk.Solver(dt_s=1e-5))
     row = impact_row(impact, model)[None, :]
     terms = model.stability_terms(row)
     area = math.pi * (0.5 * MML.diameter_m) ** 2
@@ -157,6 +159,10 @@ def test_the_step_check_covers_the_effects_switched_on():
     ok = penrisk.simulate(dataclasses.replace(impact, solver=penrisk.Solver(dt_s=suggested)),
                           model=model, trace=False)
     assert not ok.diverged and ok.depth_m > 0
+    controlled = penrisk.simulate(dataclasses.replace(impact, solver=penrisk.Solver()),
+                                  model=model, trace=False)
+    assert not controlled.tolerance_missed
+    assert controlled.depth_m == pytest.approx(ok.depth_m, abs=2e-5)
     # the baseline adds no term, and a small cohesion passes at the default step
     assert penrisk.BASELINE.stability_terms(row[:, :-1]) == {}
     penrisk.simulate(impact, model=penrisk.Model(["cohesion"], {"cohesion.c": 10.0}), trace=False)

@@ -284,15 +284,17 @@ def test_idle_lanes_flag_no_event():
     pass: an advance over idle lanes reports no event, and leaves their state put."""
     k = penrisk.BASELINE.kernel
     W = k.LANES
-    S, C = np.zeros(k.N_STATE * W), np.ones(k.N_CONST * W)
-    R, pulse = np.zeros(30 * W), np.zeros((W, 64))
-    for j in range(W):
-        k._lane_idle(j, S, C)
-    before = S.copy()
-    assert k._lanes_advance(S, C, R, pulse) == 0
-    for slot in (k.S_Z, k.S_V, k.S_Y, k.S_U, k.S_DEPTH):
-        np.testing.assert_array_equal(S[slot * W:(slot + 1) * W], before[slot * W:(slot + 1) * W])
-    assert not pulse.any()
+    for advance in (k._lanes_advance_fixed, k._lanes_advance_adaptive):
+        S, C = np.zeros(k.N_STATE * W), np.ones(k.N_CONST * W)
+        R, pulse = np.zeros(30 * W), np.zeros((W, 64))
+        for j in range(W):
+            k._lane_idle(j, S, C)
+        before = S.copy()
+        assert advance(S, C, R, pulse) == 0
+        for slot in (k.S_Z, k.S_V, k.S_Y, k.S_U, k.S_DEPTH):
+            np.testing.assert_array_equal(S[slot * W:(slot + 1) * W],
+                                          before[slot * W:(slot + 1) * W])
+        assert not pulse.any()
 
 
 def test_trace_records_every_stride_and_the_end_state():

@@ -210,6 +210,17 @@ def _dataset(path):
         return ds.load()
 
 
+def _campaign_solver(ds, i):
+    """The solver a campaign result says sample ``i`` ran: its tolerances, or on a fixed
+    step the step it took (half the stability limit where the configured one was not
+    stable)."""
+    if ds.attrs["solver_dt_s"] > 0:
+        assert ds["dt_min_s"].values[i] == ds["dt_max_s"].values[i]
+        return penrisk.Solver(dt_s=float(ds["dt_min_s"].values[i]))
+    return penrisk.Solver(depth_tol_m=float(ds.attrs["solver_depth_tol_m"]),
+                          peak_rel_tol=float(ds.attrs["solver_peak_rel_tol"]))
+
+
 def _simulate_rows(ds, model, rows):
     """Each row again through penrisk.simulate: the same impact, built another way."""
     import dataclasses
@@ -219,7 +230,7 @@ def _simulate_rows(ds, model, rows):
                                    if "soil.Cms" in ds else MARS_DEM.Cms)
         values = {k: float(ds[k].values[i]) for k in model.param_names}
         imp = penrisk.Impact(MML, soil, float(ds["impact.v0_mps"].values[i]),
-                             solver=penrisk.Solver(dt_s=float(ds["dt_s"].values[i])))
+                             solver=_campaign_solver(ds, i))
         depths.append(penrisk.simulate(imp, model=model.with_values(values), trace=False).depth_m)
     return np.array(depths)
 
@@ -308,7 +319,7 @@ def test_campaign_samples_a_calibrated_prior_with_its_effects(calibrated, tmp_pa
         soil = dataclasses.replace(c.soils["lab"].base, Cd=float(ds["soil.Cd"].values[i]),
                                    Cms=float(ds["soil.Cms"].values[i]))
         imp = penrisk.Impact(MML, soil, float(ds["impact.v0_mps"].values[i]),
-                             solver=penrisk.Solver(dt_s=float(ds["dt_s"].values[i])))
+                             solver=_campaign_solver(ds, i))
         depths.append(penrisk.simulate(imp, model=m, theta=[float(ds["crust.F0"].values[i]),
                                                             float(ds["crust.h"].values[i])],
                                        trace=False).depth_m)

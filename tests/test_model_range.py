@@ -18,10 +18,11 @@ def test_a_buried_probe_is_warned_about():
 
 
 def test_a_speed_far_beyond_the_model_is_warned_about_before_the_run():
-    impact = penrisk.Impact(LAB, WF34, 1000.0)
+    impact = penrisk.Impact(LAB, WF34, 1000.0, solver=penrisk.Solver(dt_s=1e-5))
     with pytest.warns(ModelRangeWarning, match=f"beyond the {V0_MODEL_MAX_MPS:g} m/s"):
         with pytest.raises(penrisk.core.stability.StepSizeError):
-            penrisk.simulate(impact, trace=False)  # the step check refuses it, after the warning
+            # on a fixed step the step check refuses it, after the warning
+            penrisk.simulate(impact, trace=False)
 
 
 def test_an_impact_in_range_gives_no_warning():

@@ -71,7 +71,9 @@ def test_simulate_campaign_and_compare_name_results_alike():
     expected = {"depth_m": "m", "payload_peak_g": "1", "nose_peak_g": "1", "crush_mm": "mm",
                 "t_stop_s": "s", "exposed_length_m": "m", "payload_pulse_s": "s",
                 "energy_residual": "1", "n_steps": "1", "max_step_error_m": "m",
-                "bottomed": None, "timed_out": None, "diverged": None}  # flags: no units
+                "dt_min_s": "s", "dt_max_s": "s", "n_rejected": "1",
+                "bottomed": None, "timed_out": None, "diverged": None,
+                "tolerance_missed": None}  # flags: no units
     assert set(expected) == set(RESULTS)
     for name, units in expected.items():
         assert out[name].attrs.get("units") == units, name

@@ -5,7 +5,8 @@ explicit arguments (``--v0``).  Keys are dotted names of the dataclass fields:
 
 - ``probe.<field>`` (``probe.m_prim_kg``), ``limiter.<field>`` (``limiter.f_lim_N``) or
   ``limiter=none`` for a rigid payload, ``soil.<field>`` (``soil.Cms``),
-  ``impact.v0_mps``, ``impact.gravity_mps2``, ``solver.dt_s``, ``solver.t_max_s``;
+  ``impact.v0_mps``, ``impact.gravity_mps2``, ``solver.depth_tol_m``,
+  ``solver.peak_rel_tol``, ``solver.dt_s`` (alone: a fixed step), ``solver.t_max_s``;
 - ``probe.preset`` / ``soil.preset`` choose the preset the rest modifies.
 
 A TOML file uses the same names as tables::

@@ -154,30 +154,87 @@ class Soil:
         self.k0  # noqa: B018 - raises when neither phi_deg nor K0 is given
 
 
+DEFAULT_DEPTH_TOL_M = 1e-5
+"""Depth accuracy a :class:`Solver` asks for when it is given neither a step nor a
+tolerance [m]: a hundredth of the millimetre to which drop-test depths are measured."""
+DEFAULT_PEAK_REL_TOL = 0.01
+"""Relative accuracy of the peak decelerations a :class:`Solver` asks for by default [-]."""
+FIRST_STEP_S = 1e-5
+"""The step the step control starts an impact with, unless ``dt_s`` gives one [s]."""
+
+
 @dataclass(frozen=True)
 class Solver:
-    """Fixed-step integration settings.
+    """How an impact is integrated: to a stated accuracy (the default), or on a fixed step.
 
     Parameters
     ----------
-    dt_s : RK23 step [s]
-    t_max_s : give up (flag ``timed_out``) after this long [s]
-    depth_tol_m : if set, choose the step per impact instead of ``dt_s``: the largest
-        ``1e-5 * 2**k`` s that is stable and keeps the depth error below this [m]
-        (:func:`penrisk.core.stepsize.choose_dt`)
+    dt_s : float, optional
+        A fixed RK23 step [s].  Given alone, every step has this size (and must be stable,
+        :func:`penrisk.core.stability.check_step`); given with a tolerance, it is the first
+        step of the step control.
+    t_max_s : float
+        Give up (flag ``timed_out``) after this long [s].
+    depth_tol_m : float, optional
+        The depth accuracy asked for [m]: each impact's steps are chosen so that its depth
+        meets it (default :data:`DEFAULT_DEPTH_TOL_M` unless ``dt_s`` is given alone).
+    peak_rel_tol : float, optional
+        The relative accuracy asked for of the payload and nose peak decelerations [-]
+        (default :data:`DEFAULT_PEAK_REL_TOL`).
+
+    The step control (docs/model/numerics.md) rejects and retries any step whose error
+    estimate is above what the tolerances allow; an impact whose steps reach the smallest
+    size and still miss them is flagged ``tolerance_missed``, never silently less accurate.
     """
 
-    dt_s: float = 1e-5
+    dt_s: float | None = None
     t_max_s: float = 2.0
     depth_tol_m: float | None = None
+    peak_rel_tol: float | None = None
+
+    @property
+    def adaptive(self) -> bool:
+        """True when steps are chosen by the tolerances (anything but ``dt_s`` alone)."""
+        return self.dt_s is None or self.depth_tol_m is not None or self.peak_rel_tol is not None
+
+    @property
+    def step_s(self) -> float:
+        """The fixed step, or the first step of the step control [s]."""
+        return FIRST_STEP_S if self.dt_s is None else float(self.dt_s)
+
+    @property
+    def depth_tol(self) -> float:
+        """The depth tolerance in effect [m]; 0 on a fixed step."""
+        if not self.adaptive:
+            return 0.0
+        return DEFAULT_DEPTH_TOL_M if self.depth_tol_m is None else float(self.depth_tol_m)
+
+    @property
+    def peak_tol(self) -> float:
+        """The relative peak tolerance in effect [-]; 0 on a fixed step."""
+        if not self.adaptive:
+            return 0.0
+        return DEFAULT_PEAK_REL_TOL if self.peak_rel_tol is None else float(self.peak_rel_tol)
+
+    def describe(self) -> str:
+        """``"depth to 1e-05 m, peaks to 1 %"`` or ``"fixed step 1e-05 s"``."""
+        if not self.adaptive:
+            return f"fixed step {self.step_s:g} s"
+        return f"depth to {self.depth_tol:g} m, peaks to {100 * self.peak_tol:g} %"
 
     def validate(self, where: str = "solver") -> None:
-        _positive(where, "dt_s", self.dt_s)
+        if self.dt_s is not None:
+            _positive(where, "dt_s", self.dt_s)
         _positive(where, "t_max_s", self.t_max_s)
         if self.depth_tol_m is not None:
             _positive(where, "depth_tol_m", self.depth_tol_m)
-        if self.dt_s >= self.t_max_s:
-            raise ParameterError(f"{where}.dt_s = {self.dt_s} is not below t_max_s = {self.t_max_s}")
+        if self.peak_rel_tol is not None:
+            _positive(where, "peak_rel_tol", self.peak_rel_tol)
+            if self.peak_rel_tol >= 1:
+                raise ParameterError(f"{where}.peak_rel_tol = {self.peak_rel_tol!r} must be "
+                                     "below 1 (a fraction: 0.01 is 1 %)")
+        if self.step_s >= self.t_max_s:
+            raise ParameterError(f"{where}.dt_s = {self.step_s} is not below t_max_s = {self.t_max_s}")
 
 
 @dataclass(frozen=True)

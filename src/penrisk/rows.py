@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from penrisk.core.layout import DT, INPUTS, K_LL, K_STOP, N_INPUTS
+from penrisk.core.layout import DEPTH_TOL, DT, INPUTS, K_LL, K_STOP, N_INPUTS, PEAK_TOL
 from penrisk.core.relations import hard_stop_stiffness
 from penrisk.effects.registry import BASELINE, Model
 from penrisk.parameters import Impact, ParameterError, Probe, Soil
@@ -58,7 +58,9 @@ def impact_row(impact: Impact, model: Model = BASELINE, theta: Sequence[float] |
         "gravity_mps2": impact.gravity,
         **probe_columns(impact.probe),
         **soil_columns(impact.soil),
-        "dt_s": impact.solver.dt_s,
+        "dt_s": impact.solver.step_s,
+        "depth_tol_m": impact.solver.depth_tol,
+        "peak_rel_tol": impact.solver.peak_tol,
         "rock_diameter_m": impact.rock_diameter_m,
         "rock_mass_kg": impact.rock_mass_kg,
         "rock_bluntness": impact.rock_bluntness,
@@ -68,12 +70,7 @@ def impact_row(impact: Impact, model: Model = BASELINE, theta: Sequence[float] |
     if len(theta) != len(model.param_names):
         raise ParameterError(f"model {model.name} takes {len(model.param_names)} effect "
                              f"parameters {model.param_names}, got {len(theta)}")
-    row = np.array([values[k] for k in INPUTS] + [float(t) for t in theta], dtype=np.float64)
-    if impact.solver.depth_tol_m is not None:
-        from penrisk.core.stepsize import choose_dt
-        row[DT] = choose_dt(row[None, :], impact.solver.depth_tol_m,
-                            model.stability_terms(row[None, :]))[0]
-    return row
+    return np.array([values[k] for k in INPUTS] + [float(t) for t in theta], dtype=np.float64)
 
 
 def rows_from_table(table: Mapping[str, object], base: Impact | None = None,
@@ -113,11 +110,21 @@ def rows_from_table(table: Mapping[str, object], base: Impact | None = None,
         # What the base derives from its own inputs is derived again from each row's.
         if "k_stop_Npm" not in table and lim is not None and lim.k_stop_Npm is None:
             rows[:, K_STOP] = hard_stop_stiffness(rows[:, K_LL])
+    if "dt_s" in table and "depth_tol_m" not in table and "peak_rel_tol" not in table:
+        # A step given alone is a fixed step, as in a Solver.
+        rows[:, DEPTH_TOL] = 0.0
+        rows[:, PEAK_TOL] = 0.0
     validate_rows(rows)
-    if base is not None and base.solver.depth_tol_m is not None and "dt_s" not in table:
-        from penrisk.core.stepsize import choose_dt
-        rows[:, DT] = choose_dt(rows, base.solver.depth_tol_m, model.stability_terms(rows))
     return rows
+
+
+def on_fixed_step(rows: np.ndarray, dt_s: float) -> np.ndarray:
+    """A copy of kernel ``rows`` integrated on the fixed step ``dt_s`` [s] (no tolerances)."""
+    out = np.array(rows, dtype=np.float64, copy=True)
+    out[:, DT] = dt_s
+    out[:, DEPTH_TOL] = 0.0
+    out[:, PEAK_TOL] = 0.0
+    return out
 
 
 def validate_rows(rows: np.ndarray) -> None:
@@ -134,6 +141,10 @@ def validate_rows(rows: np.ndarray) -> None:
         (L.GRAV, rows[:, L.GRAV] >= 0, "must be >= 0"),
         (L.NU, (rows[:, L.NU] >= 0) & (rows[:, L.NU] < 0.5), "must be in [0, 0.5)"),
         (L.DT, rows[:, L.DT] > 0, "must be > 0"),
+        (L.DEPTH_TOL, rows[:, L.DEPTH_TOL] >= 0, "must be >= 0 (0: a fixed step dt_s)"),
+        (L.PEAK_TOL, (rows[:, L.DEPTH_TOL] == 0)
+         | ((rows[:, L.PEAK_TOL] > 0) & (rows[:, L.PEAK_TOL] < 1)),
+         "must be in (0, 1) where depth_tol_m > 0"),
         (L.DIAM, rows[:, L.DIAM] > 0, "must be > 0"),
         (L.E_SOIL, rows[:, L.E_SOIL] > 0, "must be > 0"),
         (L.RHO, rows[:, L.RHO] > 0, "must be > 0"),

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from penrisk.core.layout import DT, N_INPUTS, N_OUTPUTS, N_TRACE, OUTPUTS
+from penrisk.core.layout import DEPTH_TOL, DT, N_INPUTS, N_OUTPUTS, N_TRACE, O_NSTEPS, OUTPUTS
 from penrisk.core.quantities import KERNEL_SCALE, SCHEMA, TRACE_CHANNELS, attrs
 from penrisk.core.stability import check_step
 from penrisk.effects.registry import BASELINE, Model
@@ -25,7 +25,7 @@ from penrisk.rows import impact_row, rows_from_table
 __all__ = ["simulate", "simulate_batch", "run_rows", "ImpactResult", "impact_row",
            "rows_from_table", "ModelRangeWarning", "warn_out_of_range"]
 
-_BOOL_OUTPUTS = ("bottomed", "timed_out", "diverged")
+_BOOL_OUTPUTS = ("bottomed", "timed_out", "diverged", "tolerance_missed")
 # kernel output -> (result name, factor): the kernel keeps SI, results use the schema's names
 _RESULT_OF_KERNEL = {k: (q, f) for q, (k, f) in KERNEL_SCALE.items()}
 RESULTS = tuple(_RESULT_OF_KERNEL.get(k, (k, 1.0))[0] for k in OUTPUTS)
@@ -97,10 +97,15 @@ class ImpactResult:
     energy_residual: float
     n_steps: int
     max_step_error_m: float
+    dt_min_s: float
+    dt_max_s: float
+    n_rejected: int
+    tolerance_missed: bool
     trace: object = None  # xarray.Dataset of the time series, when asked for
 
     def summary(self) -> str:
-        flags = [f for f in ("bottomed", "timed_out", "diverged") if getattr(self, f)]
+        flags = [f for f in ("bottomed", "timed_out", "diverged", "tolerance_missed")
+                 if getattr(self, f)]
         return "\n".join([
             f"depth            {self.depth_m:10.4f} m",
             f"exposed length   {self.exposed_length_m:10.4f} m",
@@ -110,7 +115,9 @@ class ImpactResult:
             f"limiter crush    {self.crush_mm:10.2f} mm",
             f"stop time        {self.t_stop_s:10.4f} s",
             f"flags            {', '.join(flags) if flags else 'none'}",
-            f"energy residual  {self.energy_residual:10.2e}  ({self.n_steps} RK23 steps)",
+            f"energy residual  {self.energy_residual:10.2e}",
+            f"steps            {self.n_steps:10d} RK23 steps of {self.dt_min_s:.2g} to "
+            f"{self.dt_max_s:.2g} s" + (f", {self.n_rejected} retried" if self.n_rejected else ""),
         ])
 
 
@@ -129,7 +136,10 @@ def run_rows(rows: np.ndarray, *, model: Model = BASELINE, t_max_s: float = 2.0,
                              f"for model {model.name}, got {rows.shape}")
     if not (t_max_s > 0):
         raise ParameterError(f"t_max_s = {t_max_s!r} must be > 0")
-    check_step(rows, labels, model.stability_terms(rows))
+    fixed = rows[:, DEPTH_TOL] == 0.0
+    if fixed.any():  # the step control keeps its own steps stable
+        check_step(rows[fixed], None if labels is None else np.asarray(labels)[fixed],
+                   model.stability_terms(rows[fixed]))
     kernel = model.kernel
     out = np.empty((len(rows), N_OUTPUTS))
     trace_rows = list(trace_rows)
@@ -138,7 +148,7 @@ def run_rows(rows: np.ndarray, *, model: Model = BASELINE, t_max_s: float = 2.0,
         slot[i] = k
     trace_stride = max(1, int(trace_stride))
     if trace_rows:
-        n_rec = int(np.ceil(t_max_s / rows[trace_rows, DT].min() / trace_stride)) + 2
+        n_rec = _records_needed(kernel, rows, trace_rows, t_max_s, trace_stride)
     else:
         n_rec = 0
     traces = np.zeros((len(trace_rows), n_rec, N_TRACE))
@@ -153,11 +163,25 @@ def run_rows(rows: np.ndarray, *, model: Model = BASELINE, t_max_s: float = 2.0,
         name, factor = _RESULT_OF_KERNEL.get(kname, (kname, 1.0))
         if name in _BOOL_OUTPUTS:
             outputs[name] = col == 1.0
-        elif name == "n_steps":
+        elif name in ("n_steps", "n_rejected"):
             outputs[name] = col.astype(np.int64)
         else:
             outputs[name] = col * factor
     return outputs, [_trace_dataset(traces[k, : trace_len[k]]) for k in range(len(trace_rows))]
+
+
+def _records_needed(kernel, rows, trace_rows, t_max_s, trace_stride) -> int:
+    """Trace records to allocate: ``t_max / dt`` on a fixed step; under step control, where
+    the number of steps is not known before, the steps of a first run without a trace (an
+    impact's steps do not depend on whether it is traced)."""
+    n_steps = np.ceil(t_max_s / rows[trace_rows, DT])
+    adaptive = rows[trace_rows, DEPTH_TOL] > 0.0
+    if adaptive.any():
+        picked = np.asarray(trace_rows)[adaptive]
+        out = np.empty((len(picked), N_OUTPUTS))
+        kernel.run_serial(np.ascontiguousarray(rows[picked]), float(t_max_s), out)
+        n_steps[adaptive] = out[:, O_NSTEPS]
+    return int(np.max(n_steps) // trace_stride) + 2
 
 
 def _trace_dataset(rec: np.ndarray):

@@ -59,8 +59,6 @@ LAB_V0 = (3.0, 10.0)
 MML_V0 = (40.0, 60.0)
 RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 ATOL_PER_RTOL = 1e-3
-DEPTH_TOL_M = 1e-6  # the accuracy target given to choose_dt
-CHOOSE_DT_TOLS = (1e-5, 1e-6, 1e-7)
 
 TARGETS = {
     "c_ratio": 1.3,          # kernel ns/step on one thread <= 1.3 x plain C
@@ -68,6 +66,8 @@ TARGETS = {
     "numpy_speedup": 10.0,   # per impact
     "parallel_efficiency": 0.85,
     "cli_start_s": 2.0,
+    "campaign_1e6_s": 15.0,  # the shipped Mars campaign at 10^6 samples, end to end
+    "lab_speedup": 3.0,      # the lab workload at 1e-5 m and 1 % against fixed 1e-5 s
 }
 
 SIZES = {
@@ -230,16 +230,16 @@ def _threading_layer():
 def workload(n: int, dt: float = DT_S, interleave: bool = True):
     """``n`` impact rows, half lab/WF 34 at 3-10 m/s, half MML/Mars DEM at 40-60 m/s."""
     import penrisk
-    from penrisk.core.layout import DT
     from penrisk.presets import LAB, MARS_DEM, MML, WF34
+    from penrisk.rows import on_fixed_step
     from penrisk.simulate import rows_from_table
 
     n_lab = max(1, n // 2)
     n_mml = max(1, n - n_lab)
     lab = rows_from_table({"v0_mps": np.linspace(*LAB_V0, n_lab)}, penrisk.Impact(LAB, WF34, 5.0))
     mml = rows_from_table({"v0_mps": np.linspace(*MML_V0, n_mml)}, penrisk.Impact(MML, MARS_DEM, 50.0))
-    lab[:, DT] = dt
-    mml[:, DT] = dt
+    # A fixed step (no tolerance): what the kernel, C and NumPy are compared at.
+    lab, mml = on_fixed_step(lab, dt), on_fixed_step(mml, dt)
     if interleave:
         rows = np.empty((n_lab + n_mml, lab.shape[1]))
         k = min(n_lab, n_mml)
@@ -272,10 +272,9 @@ class _Kernel:
 
 
 def _with_dt(rows, dt):
-    from penrisk.core.layout import DT
-    r = np.array(rows, copy=True)
-    r[:, DT] = dt
-    return r
+    """A copy of ``rows`` on the fixed step ``dt``."""
+    from penrisk.rows import on_fixed_step
+    return on_fixed_step(rows, dt)
 
 
 # ---------------------------------------------------------------- solve_ivp
@@ -635,10 +634,10 @@ def run_bench(quick: bool = False, *, _n_impacts: int | None = None, progress=No
 
     loads["effects"] = others_since(snap)
     snap = _cpu_snap()
-    # ---- choose_dt: a step per impact from the stiffness and an accuracy target
-    result["choose_dt"] = _choose_dt_block(K, lab_rows, mml_rows, acc_sets, reps, threads, say)
+    # ---- steps chosen by the accuracy asked for
+    result["step_control"] = _step_control_block(K, lab_rows, mml_rows, reps, quick, tiny, say)
 
-    loads["choose_dt"] = others_since(snap)
+    loads["step_control"] = others_since(snap)
     # ---- memory for a 10^6-impact batch, and no memory proportional to impacts x steps
     result["memory"] = _memory_block(size["n_memory"], quick or tiny, say)
 
@@ -664,6 +663,10 @@ def run_bench(quick: bool = False, *, _n_impacts: int | None = None, progress=No
         "numpy_us_per_impact": result["numpy"]["us_per_impact"],
         "parallel_efficiency": eff,
         "depth_error_m": depth_error,
+        # issue 13: steps chosen by the accuracy asked for
+        "steps_per_impact_mml": result["step_control"]["mml_default"]["steps_per_impact"],
+        "steps_per_impact_mml_campaign": result["step_control"]["mml_campaign"]["steps_per_impact"],
+        "campaign_1e6_s": result["step_control"]["campaign"]["campaign_1e6_s"],
         "peak_memory": {
             "numpy_tracemalloc_peak_bytes": int(np_peak),
             "batch_1e6_bytes": result["memory"]["bytes_for_1e6"],
@@ -689,49 +692,95 @@ def _maxrss_kib():
         return None
 
 
-def _choose_dt_block(K, lab_rows, mml_rows, acc_sets, reps, threads, say):
-    """Time the workloads at fixed 1e-5 s and at ``choose_dt`` (its own cost included)."""
-    from penrisk.core.layout import DT, O_DEPTH, O_NSTEPS
-    from penrisk.core.stepsize import choose_dt
+def _step_control_block(K, lab_rows, mml_rows, reps, quick, tiny, say):
+    """The step control (issue 13): each workload at fixed 1e-5 s and at its tolerances,
+    its accuracy against dt = 1e-6 s on a subsample, and the shipped 10^6-sample Mars
+    campaign end to end."""
+    from penrisk.core.layout import DEPTH_TOL, O_DEPTH, O_NOSE_G, O_NREJ, O_NSTEPS, O_PAYLOAD_G
+    from penrisk.core.layout import O_TOL_MISSED, PEAK_TOL
 
-    res = {"depth_tol_m": DEPTH_TOL_M, "threads": threads, "tolerances_m": list(CHOOSE_DT_TOLS)}
-    for name, wrows in (("mml", mml_rows), ("lab", lab_rows)):
+    def controlled(rows, depth_tol, peak_tol):
+        r = np.array(rows, copy=True)
+        r[:, DEPTH_TOL] = depth_tol
+        r[:, PEAK_TOL] = peak_tol
+        return r
+
+    n_acc = 8 if tiny else (64 if quick else 256)
+    res = {"tolerances": {f"{n}": {"depth_tol_m": d, "peak_rel_tol": p}
+                          for n, (d, p) in STEP_CONTROL_CASES.items()},
+           "accuracy_reference": f"the same impacts at a fixed dt = {DT_FINE_S:g} s",
+           "accuracy_impacts_per_case": n_acc}
+    for case, (depth_tol, peak_tol) in STEP_CONTROL_CASES.items():
+        wrows = mml_rows if case.startswith("mml") else lab_rows
         fixed = _with_dt(wrows, DT_S)
-        t_fixed, o_fixed = _best(lambda: K.run(fixed), reps)
-        sub, ref = acc_sets[name]
-        err_fixed = float(np.max(np.abs(K.run(_with_dt(sub, DT_S))[:, O_DEPTH] - ref)))
-        sweep = {}
-        for tol in CHOOSE_DT_TOLS:
-            def chosen_run(tol=tol):
-                r = np.array(wrows, copy=True)
-                r[:, DT] = choose_dt(r, tol)
-                return K.run(r), r[:, DT]
-
-            dts = choose_dt(wrows, tol)
-            if np.all(dts == DT_S):
-                # Nothing to gain: every row keeps 1e-5 s (timing it would measure noise).
-                t_chosen, o_chosen = t_fixed, o_fixed
-            else:
-                t_chosen, (o_chosen, dts) = _best(chosen_run, reps)
-            sub_c = np.array(sub, copy=True)
-            sub_c[:, DT] = choose_dt(sub_c, tol)
-            err_chosen = float(np.max(np.abs(K.run(sub_c)[:, O_DEPTH] - ref)))
-            vals, counts = np.unique(dts, return_counts=True)
-            sweep[f"{tol:g}"] = {
-                "depth_tol_m": tol, "fixed_s": t_fixed, "chosen_s": t_chosen,
-                "saving": 1.0 - t_chosen / t_fixed, "speedup": t_fixed / t_chosen,
-                "steps_fixed": float(o_fixed[:, O_NSTEPS].sum()),
-                "steps_chosen": float(o_chosen[:, O_NSTEPS].sum()),
-                "dt_chosen_s": {f"{v:.4g}": int(c) for v, c in zip(vals, counts)},
-                "depth_error_fixed_m": err_fixed, "depth_error_chosen_m": err_chosen,
-                "meets_tolerance": err_chosen <= tol,
-            }
-            d = sweep[f"{tol:g}"]
-            say(f"choose_dt {name} tol {tol:g} m: dt {d['dt_chosen_s']}, {t_fixed:.3f} -> "
-                f"{t_chosen:.3f} s ({d['saving']:+.0%}), depth error {err_fixed:.1e} -> "
-                f"{err_chosen:.1e} m")
-        res[name] = dict(sweep[f"{DEPTH_TOL_M:g}"], by_tolerance=sweep)
+        ctrl = controlled(wrows, depth_tol, peak_tol)
+        best = _best_rounds({"fixed": (1, lambda: K.run(fixed)),
+                             "ctrl": (1, lambda: K.run(ctrl))}, reps)
+        (t_fixed, o_fixed), (t_ctrl, o_ctrl) = best["fixed"], best["ctrl"]
+        tried = float((o_ctrl[:, O_NSTEPS] + o_ctrl[:, O_NREJ]).sum())
+        # accuracy: a spread subsample against the fine fixed step
+        pick = np.linspace(0, len(wrows) - 1, min(n_acc, len(wrows))).astype(int)
+        ref = K.run(_with_dt(wrows[pick], DT_FINE_S))
+        got = K.run(controlled(wrows[pick], depth_tol, peak_tol))
+        depth_err = float(np.max(np.abs(got[:, O_DEPTH] - ref[:, O_DEPTH])))
+        peak_err = float(max(np.max(np.abs(got[:, O] / ref[:, O] - 1.0))
+                             for O in (O_PAYLOAD_G, O_NOSE_G)))
+        d = {"depth_tol_m": depth_tol, "peak_rel_tol": peak_tol,
+             "fixed_us_per_impact": t_fixed / len(wrows) * 1e6,
+             "controlled_us_per_impact": t_ctrl / len(wrows) * 1e6,
+             "speedup": t_fixed / t_ctrl,
+             "steps_per_impact_fixed": float(o_fixed[:, O_NSTEPS].mean()),
+             "steps_per_impact": float(o_ctrl[:, O_NSTEPS].mean()),
+             "rejected_per_impact": float(o_ctrl[:, O_NREJ].mean()),
+             "ns_per_step_tried": t_ctrl / tried * 1e9,
+             "tolerance_missed": int(o_ctrl[:, O_TOL_MISSED].sum()),
+             "max_depth_error_m": depth_err, "max_peak_rel_error": peak_err,
+             "meets_tolerances": bool(depth_err <= depth_tol and peak_err <= peak_tol)}
+        res[case] = d
+        say(f"step control {case} (depth {depth_tol:g} m, peaks {peak_tol:.0%}): "
+            f"{d['steps_per_impact']:.0f} steps (+{d['rejected_per_impact']:.0f} retried) vs "
+            f"{d['steps_per_impact_fixed']:.0f} at 1e-5 s, x{d['speedup']:.1f}; errors "
+            f"{depth_err:.1e} m, {peak_err:.2%}")
+    res["campaign"] = _campaign_1e6(quick or tiny, tiny, say)
     return res
+
+
+STEP_CONTROL_CASES = {
+    "mml_default": (1e-5, 0.01),   # penrisk.Solver()'s tolerances
+    "mml_campaign": (1e-4, 0.01),  # campaigns/mml_mars_reference.toml's
+    "lab": (1e-5, 0.01),           # issue 13: "the lab workload ... at depth 1e-5 m and peaks 1 %"
+}
+"""``case: (depth_tol_m, peak_rel_tol)`` the step control is timed at."""
+CAMPAIGN = "mml_mars_reference"
+
+
+def _campaign_1e6(extrapolate, tiny, say):
+    """``penrisk run`` of the shipped Mars campaign at 10^6 samples, end to end (a fresh
+    process: imports, the kernel from the disk cache, sampling, the runs, the netCDF
+    file).  ``extrapolate``: two smaller runs instead, a line through them taken to 10^6."""
+    import tempfile
+
+    sizes = (2_000, 10_000) if tiny else ((10_000, 100_000) if extrapolate else (1_000_000,))
+    times = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in sizes:
+            out = Path(tmp) / f"c{n}.nc"
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "penrisk", "run", CAMPAIGN, "-o", str(out),
+                            "--samples", str(n), "--quiet"], check=True, env=_env(),
+                           stdout=subprocess.DEVNULL)
+            times[n] = time.perf_counter() - t0
+    if len(sizes) == 1:
+        t_1e6 = times[sizes[0]]
+    else:
+        (n1, n2) = sizes
+        per = (times[n2] - times[n1]) / (n2 - n1)
+        t_1e6 = times[n2] + per * (1_000_000 - n2)
+    say(f"campaign {CAMPAIGN} at 10^6 samples: {t_1e6:.1f} s"
+        + (f" (extrapolated from {', '.join(f'{n}: {t:.1f} s' for n, t in times.items())})"
+           if len(sizes) > 1 else ""))
+    return {"config": CAMPAIGN, "measured_s": {str(n): t for n, t in times.items()},
+            "campaign_1e6_s": t_1e6, "extrapolated": len(sizes) > 1}
 
 
 def _memory_block(n, extrapolate, say):
@@ -830,13 +879,24 @@ def _targets(r) -> list[dict]:
         f" keeping the state per step would be {m['bytes_per_impact_if_state_per_step_kept'] / 1024:.0f} KiB);"
         f" x{m['traced_peak_at_dt_over_2_vs_dt']:.2f} at dt/2"
         + (f"; extrapolated from {m['n_measured']}" if m["extrapolated_to_1e6"] else ""))
-    cd = r["choose_dt"]["mml"]
-    sweep = "; ".join(f"tol {k}: {v['saving']:+.0%}" for k, v in cd["by_tolerance"].items())
-    add(f"choose_dt({DEPTH_TOL_M:g} m) on the MML workload, time saved", cd["saving"],
-        f"depth error <= {DEPTH_TOL_M:g} m",
-        all(v["meets_tolerance"] for n in ("mml", "lab")
-            for v in r["choose_dt"][n]["by_tolerance"].values()), "",
-        f"dt {cd['dt_chosen_s']}; depth error {cd['depth_error_fixed_m']:.1e} m fixed, "
-        f"{cd['depth_error_chosen_m']:.1e} m chosen; MML {sweep}; lab saves "
-        f"{r['choose_dt']['lab']['saving']:.0%}", sections=("choose_dt",))
+    sc = r["step_control"]
+    camp = sc["campaign"]
+    add(f"the 10^6-sample {camp['config']} campaign, end to end", camp["campaign_1e6_s"],
+        f"< {TARGETS['campaign_1e6_s']:.0f} s", camp["campaign_1e6_s"] < TARGETS["campaign_1e6_s"],
+        "s", ("extrapolated from " + ", ".join(f"{n} samples {t:.1f} s" for n, t in
+                                              camp["measured_s"].items())
+              if camp["extrapolated"] else "measured")
+        + f"; {sc['mml_campaign']['steps_per_impact']:.0f} steps per impact at its tolerances",
+        sections=("step_control",))
+    lab = sc["lab"]
+    add("lab workload at depth 1e-5 m and peaks 1 %, vs fixed 1e-5 s", lab["speedup"],
+        f">= {TARGETS['lab_speedup']:.0f}x", lab["speedup"] >= TARGETS["lab_speedup"], "x",
+        f"{lab['steps_per_impact']:.0f} steps (+{lab['rejected_per_impact']:.0f} retried) vs "
+        f"{lab['steps_per_impact_fixed']:.0f}", sections=("step_control",))
+    cases = [k for k in STEP_CONTROL_CASES]
+    add("tolerances met against dt = 1e-6 s (every case)", max(
+        sc[k]["max_depth_error_m"] / sc[k]["depth_tol_m"] for k in cases),
+        "<= 1 of the depth tolerance", all(sc[k]["meets_tolerances"] for k in cases), "",
+        "; ".join(f"{k}: depth {sc[k]['max_depth_error_m']:.1e} m, peaks "
+                  f"{sc[k]['max_peak_rel_error']:.2%}" for k in cases))
     return out

@@ -101,9 +101,10 @@ def calibration_dt(rows: np.ndarray, dt_s: float | None = None,
                    extra: dict | None = None) -> np.ndarray:
     """The step per row [s]: ``dt_s`` if given, else ``min(DT_CAP_S, SAFETY * max_stable_dt)``.
 
-    Not :func:`penrisk.core.stepsize.choose_dt`: that bound is for a stated depth accuracy;
-    a fit also needs outputs smooth in the parameters, which this fixed cap was measured
-    to give on Table 5 (see ``DT_CAP_S``)."""
+    A fixed step, not the step control: a fit needs outputs smooth in the parameters, which
+    a step sequence that changes with them does not give (a rejected step here or there
+    moves an output by up to the tolerance), while this fixed cap was measured to give it on
+    Table 5 (see ``DT_CAP_S``)."""
     if dt_s is not None:
         return np.full(len(rows), float(dt_s))
     return np.minimum(DT_CAP_S, SAFETY * max_stable_dt(rows, extra))

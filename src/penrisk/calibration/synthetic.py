@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from penrisk.core.layout import DT
+from penrisk.rows import on_fixed_step
 from penrisk.effects.registry import Model
 from penrisk.errors import InputError
 from penrisk.parameters import Soil
@@ -166,8 +166,7 @@ def synthetic_campaign(path, effect=None, theta: Sequence[float] | None = None, 
 
     # ---- the kernel's predictions with the hidden effect (dt = 1e-5 s, every step traced)
     impacts = drop_test_impacts(ds)
-    rows = np.stack([impact_row(imp, model, theta) for imp in impacts])
-    rows[:, DT] = 1e-5
+    rows = on_fixed_step(np.stack([impact_row(imp, model, theta) for imp in impacts]), 1e-5)
     n_series = n_tests if series is True else (0 if series is False else int(series))
     traced = list(range(min(n_series, n_tests)))
     out, traces = run_rows(rows, model=model, trace_rows=traced)

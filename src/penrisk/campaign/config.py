@@ -19,7 +19,8 @@ success criteria, the uncertain inputs as distributions, the soil classes, the t
     [impact]
     v0_mps = {dist = "uniform", low = 40.0, high = 60.0}
     [solver]
-    dt_s = 1e-5               # or depth_tol_m = 1e-6: a step per sample for that accuracy
+    depth_tol_m = 1e-4        # the accuracy asked for: steps chosen per impact
+    peak_rel_tol = 0.01       # (or dt_s = 1e-5 alone: a fixed step)
 
     [success]
     depth_min_m = 0.3
@@ -85,7 +86,7 @@ PROBE_KEYS = ("m_prim_kg", "m_payload_kg", "diameter_m", "body_length_m", "nose_
               "ogive_radius_m", "gravity_mps2")
 LIMITER_KEYS = ("f_lim_N", "k_ll_Npm", "stroke_m", "k_stop_Npm", "guard_m")
 IMPACT_KEYS = ("v0_mps", "gravity_mps2", "rock_density_kgm3", "rock_bluntness")
-SOLVER_KEYS = ("dt_s", "t_max_s", "depth_tol_m")
+SOLVER_KEYS = ("dt_s", "t_max_s", "depth_tol_m", "peak_rel_tol")
 SOIL_KEYS = ("rho_kgm3", "E_Pa", "nu", "mu", "phi_deg", "K0", "Cd", "Cms")
 CAMPAIGN_KEYS = ("name", "description", "samples", "seed", "sampler", "chunk_size",
                  "replicates", "rock_min_diameter_m")
@@ -440,12 +441,12 @@ def _parse(path: Path, text: str, data: dict, overrides: str = "") -> CampaignCo
             raise CampaignConfigError("probe.limiter = \"none\" together with a [limiter] table: "
                                       "choose one")
         probe = dataclasses.replace(probe, limiter=None)
-    for k in ("solver.t_max_s", "solver.depth_tol_m"):
+    solver_keys = [f"solver.{k}" for k in SOLVER_KEYS]
+    for k in solver_keys:
         if k in inputs and not inputs[k].is_fixed:
             raise CampaignConfigError(f"{k} must be a fixed number, not a distribution")
     solver = Solver(**{k.split(".")[1]: inputs.pop(k).params["value"]
-                       for k in ("solver.dt_s", "solver.t_max_s", "solver.depth_tol_m")
-                       if k in inputs and inputs[k].is_fixed})
+                       for k in solver_keys if k in inputs})
     solver.validate("solver")
     if "impact.v0_mps" not in inputs:
         raise CampaignConfigError("missing key impact.v0_mps (a number or a distribution)")

@@ -23,8 +23,14 @@ from penrisk.core.stability import SAFETY, max_stable_dt
 from penrisk.parameters import Impact
 from penrisk.rows import probe_columns, rows_from_table
 from penrisk.simulate import run_rows
-from penrisk.core.stepsize import choose_dt
 from penrisk.terrain.rocks import RockField
+
+RESULT_VARIABLES = ("depth_m", "payload_peak_g", "nose_peak_g", "crush_mm", "t_stop_s",
+                    "exposed_length_m", "payload_pulse_s", "bottomed", "timed_out", "diverged",
+                    "n_steps", "dt_min_s", "dt_max_s", "tolerance_missed")
+"""The impact results a campaign keeps per sample: the landing's, and the steps each took
+(on a fixed step ``dt_min_s == dt_max_s`` is the step; ``tolerance_missed`` flags a sample
+whose steps could not meet the tolerances)."""
 
 FAILURE_MODES = ("none", "too_shallow", "too_deep", "over_g", "bottomed", "rock_hit", "numerical")
 """Codes of ``failure_mode``, one per sample, the first that applies in the order
@@ -36,8 +42,7 @@ _COLUMN = {f"probe.{k}": k for k in ("m_prim_kg", "m_payload_kg", "diameter_m", 
                                      "nose_length_m", "ogive_radius_m")}
 _COLUMN.update({f"limiter.{k}": k for k in ("f_lim_N", "k_ll_Npm", "stroke_m", "k_stop_Npm", "guard_m")})
 _COLUMN.update({"impact.v0_mps": "v0_mps", "impact.gravity_mps2": "gravity_mps2",
-                "probe.gravity_mps2": "gravity_mps2", "impact.rock_bluntness": "rock_bluntness",
-                "solver.dt_s": "dt_s"})
+                "probe.gravity_mps2": "gravity_mps2", "impact.rock_bluntness": "rock_bluntness"})
 
 @dataclass
 class Plan:
@@ -98,7 +103,9 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
                                   "design": design.astype(np.int16),
                                   "replicate": plan.sampler.replicate(idx).astype(np.int16)}
     base = {**probe_columns(cfg.probe), "gravity_mps2": cfg.probe.gravity_mps2,
-            "dt_s": cfg.solver.dt_s, "rock_bluntness": Impact.rock_bluntness, "v0_mps": np.nan}
+            "dt_s": cfg.solver.step_s, "depth_tol_m": cfg.solver.depth_tol,
+            "peak_rel_tol": cfg.solver.peak_tol, "rock_bluntness": Impact.rock_bluntness,
+            "v0_mps": np.nan}
     for k, v in base.items():
         table[k] = np.full(n, float(v))
     rock_density = np.full(n, Impact.rock_density_kgm3)
@@ -181,25 +188,20 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
 
     # ---- the kernel, once for the whole chunk
     rows = rows_from_table({**{k: table[k] for k in INPUTS}, **effect_cols}, model=model)
-    # A sampled soil can be stiff enough that the configured step cannot be stable for that
-    # sample (the friction band, mostly): such a sample runs at half its stability limit
-    # instead of stopping the campaign; the step each sample used is kept in the result.
-    # The effects' own stiffness counts (cohesion near its upper bound is a stiff damper).
-    extra = model.stability_terms(rows)
-    if cfg.solver.depth_tol_m is not None:
-        rows[:, DT] = choose_dt(rows, cfg.solver.depth_tol_m, extra)
-    else:
+    if not cfg.solver.adaptive:
+        # On a fixed step, a sampled soil can be stiff enough that the configured step
+        # cannot be stable for that sample (the friction band, mostly): such a sample runs
+        # at half its stability limit instead of stopping the campaign; the steps each
+        # sample used are kept in the result.  The effects' own stiffness counts (cohesion
+        # near its upper bound is a stiff damper).  Under step control there is nothing to
+        # do: the control keeps each step stable and accurate.
+        extra = model.stability_terms(rows)
         rows[:, DT] = np.minimum(rows[:, DT], SAFETY * max_stable_dt(rows, extra))
-    out["dt_s"] = rows[:, DT].copy()
     res, _ = run_rows(rows, model=model, t_max_s=cfg.solver.t_max_s, parallel=parallel,
                       labels=[f"sample {i}" for i in idx])
     for k, col in effect_cols.items():
         out[k] = col
-    for k in ("depth_m", "payload_peak_g", "nose_peak_g", "t_stop_s", "exposed_length_m",
-              "payload_pulse_s"):
-        out[k] = res[k]
-    out["crush_mm"] = res["crush_mm"]
-    for k in ("bottomed", "timed_out", "diverged"):
+    for k in RESULT_VARIABLES:
         out[k] = res[k]
     _judge(cfg, out, rock_d >= table["diameter_m"])
     return out
@@ -229,16 +231,13 @@ def variable_attrs(plan: Plan) -> dict[str, dict]:
         return {"flag_values": np.arange(len(names), dtype=dtype), "flag_meanings": " ".join(names)}
 
     names = ("sample", "design", "replicate", "rock_abundance", "rock_hit", "success",
-             "depth_m", "payload_peak_g", "nose_peak_g", "crush_mm", "t_stop_s",
-             "exposed_length_m", "payload_pulse_s", "bottomed", "timed_out", "diverged")
+             *RESULT_VARIABLES)
     attrs = {name: quantity_attrs(name) for name in names}
     attrs["terrain"] = {**quantity_attrs("terrain"), **flags(plan.terrain_names, np.int16)}
     attrs["soil_class"] = {**quantity_attrs("soil_class"), **flags(plan.soil_names, np.int16)}
     attrs["failure_mode"] = {**quantity_attrs("failure_mode"), **flags(FAILURE_MODES, np.int8)}
     attrs["rock_diameter_m"] = quantity_attrs(
         "rock_diameter_m", "diameter of the largest rock met by the nose (0: none)")
-    attrs["dt_s"] = quantity_attrs("dt_s", "RK23 step used (the configured step, or half the "
-                                           "stability limit where that is smaller)")
     for name in ("terrain", "soil_class", "failure_mode"):
         attrs[name].pop("units", None)  # CF: a flag variable has no units
     effect_params = set(plan.effect_params)

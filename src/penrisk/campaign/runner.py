@@ -40,7 +40,7 @@ from penrisk.io.progress import compile_notice, progress_bar
 from penrisk.errors import InputError
 from penrisk.io.files import check_writable, output_error, unreadable_part
 
-_BOOL = ("rock_hit", "bottomed", "timed_out", "diverged", "success")
+_BOOL = ("rock_hit", "bottomed", "timed_out", "diverged", "success", "tolerance_missed")
 _PLANS: dict[str, Plan] = {}
 
 
@@ -585,6 +585,11 @@ def _provenance(cfg: CampaignConfig, plan: Plan, version: str) -> dict:
         "depends_on": json.dumps([{"path": p, "sha256": h} for p, h in cfg.depends]),
         "failure_modes": " ".join(FAILURE_MODES),
         "rock_min_diameter_m": cfg.rock_min_diameter_m,
+        # How the impacts were integrated: the tolerances asked for (0: a fixed step)
+        "solver": cfg.solver.describe(),
+        "solver_depth_tol_m": cfg.solver.depth_tol,
+        "solver_peak_rel_tol": cfg.solver.peak_tol,
+        "solver_dt_s": cfg.solver.step_s if not cfg.solver.adaptive else 0.0,
         # Conventions, source and history, as every penrisk file carries them
         **dataset_attrs(f"penrisk campaign {cfg.name}", f"penrisk {version} run",
                         extra={"title": f"penrisk campaign {cfg.name}"}),

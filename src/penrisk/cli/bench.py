@@ -129,13 +129,21 @@ def format_report(r: dict) -> str:
                  f"{e['baseline_ns_per_step_1thread']:.1f} ({e['extra_ns_per_step']:+.1f} ns)"
                  + (f"; the same in C {e['c_ns_per_step']:.1f} vs {e['c_baseline_ns_per_step']:.1f}"
                     f" ({e['c_extra_ns_per_step']:+.1f} ns)" if "c_ns_per_step" in e else ""))
-    cd = r["choose_dt"]
-    for p in ("mml", "lab"):
-        for tol, d in cd[p]["by_tolerance"].items():
-            lines.append(f"  choose_dt({tol} m) {p}: dt {d['dt_chosen_s']}; "
-                         f"{d['fixed_s']:.3f} s -> {d['chosen_s']:.3f} s on {cd['threads']} "
-                         f"threads ({d['saving']:+.0%}); depth error "
-                         f"{d['depth_error_fixed_m']:.1e} -> {d['depth_error_chosen_m']:.1e} m")
+    sc = r["step_control"]
+    for case in ("mml_default", "mml_campaign", "lab"):
+        d = sc[case]
+        lines.append(f"  step control {case} (depth {d['depth_tol_m']:g} m, peaks "
+                     f"{d['peak_rel_tol']:.0%}): {d['steps_per_impact']:.0f} steps "
+                     f"(+{d['rejected_per_impact']:.0f} retried) vs {d['steps_per_impact_fixed']:.0f} "
+                     f"at 1e-5 s; {d['controlled_us_per_impact']:.1f} vs "
+                     f"{d['fixed_us_per_impact']:.1f} us/impact on 1 thread (x{d['speedup']:.1f}), "
+                     f"{d['ns_per_step_tried']:.1f} ns per step tried; errors vs dt 1e-6 s: depth "
+                     f"{d['max_depth_error_m']:.1e} m, peaks {d['max_peak_rel_error']:.2%}")
+    camp = sc["campaign"]
+    lines.append(f"  campaign {camp['config']} at 10^6 samples: {camp['campaign_1e6_s']:.1f} s end "
+                 "to end" + (" (extrapolated from " + ", ".join(
+                     f"{n}: {t:.1f} s" for n, t in camp["measured_s"].items()) + ")"
+                     if camp["extrapolated"] else ""))
     mem = r["memory"]
     lines.append(f"  memory: {mem['bytes_per_impact']:.0f} B per impact, "
                  f"{mem['bytes_for_1e6'] / 2**20:.0f} MiB for 10^6 impacts"

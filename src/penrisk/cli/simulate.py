@@ -11,7 +11,9 @@ payload and nose peak g, limiter crush, bottoming, stop time and the other outpu
 Parameters come from presets (--probe, --soil), then a TOML file (--config), then
 --set KEY=VALUE overrides by dotted name, then --v0.  Keys: probe.<field>,
 limiter.<field> (or limiter=none for a rigid payload), soil.<field>, impact.v0_mps,
-impact.gravity_mps2, solver.dt_s, solver.t_max_s; `penrisk presets` lists the fields.
+impact.gravity_mps2, solver.depth_tol_m, solver.peak_rel_tol (the accuracy asked for; by
+default depth to 1e-5 m and peaks to 1 %), solver.dt_s (alone: a fixed step), solver.t_max_s;
+`penrisk presets` lists the fields.
 
 examples:
   penrisk simulate --probe lab --soil wf34 --v0 9.6 --plot impact.png --trace impact.nc
@@ -104,7 +106,11 @@ def _trace_with_outputs(result, impact, model):
     flat = {"penrisk_version": __version__, "model": model.name,
             **{f"model.{k}": v for k, v in zip(model.param_names, model.theta)},
             "v0_mps": impact.v0_mps,
-            "gravity_mps2": impact.gravity, "dt_s": impact.solver.dt_s}
+            "gravity_mps2": impact.gravity, "solver": impact.solver.describe(),
+            # 0 where it does not apply: a fixed step has no tolerance, step control no step
+            "solver.dt_s": 0.0 if impact.solver.adaptive else impact.solver.step_s,
+            "solver.depth_tol_m": impact.solver.depth_tol,
+            "solver.peak_rel_tol": impact.solver.peak_tol}
     for prefix, obj in (("probe", impact.probe), ("limiter", impact.probe.limiter),
                         ("soil", impact.soil)):
         if obj is None:

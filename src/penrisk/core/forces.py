@@ -27,6 +27,13 @@ FRICTION_BAND_MPS = 1e-3
 [m/s] (docs/model/baseline.md).  It acts as a stiff damper, so the step check includes it."""
 
 
+@jit(inline=lane_inline)
+def larger(a, b):
+    """``max(a, b)`` in select form: numba's builtin ``max`` branches, which kept the lane
+    loop off SIMD."""
+    return a if a > b else b
+
+
 @jit
 def bearing_stiffnesses(Cms, rho, g, area, E, nu, radius):
     """Plastic, elastic and series stiffness of the soil bearing [N/m].

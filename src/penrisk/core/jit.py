@@ -13,20 +13,21 @@ from numba import njit
 OPTIONS = {"cache": True, "error_model": "numpy"}
 
 LANE_LOOP = "_lanes_advance"
-"""The one function whose callees numba inlines into its own IR (see :func:`lane_inline`)."""
+"""The functions whose callees numba inlines into their own IR are named so
+(``_lanes_advance_fixed`` and ``_lanes_advance_adaptive``, see :func:`lane_inline`)."""
 
 
 def lane_inline(expr, caller, callee):
     """numba's inline cost model for the step's functions: inline into the lane loop only.
 
-    The lane loop (:func:`penrisk.core.kernel._lanes_advance`) vectorises only if it holds
+    The lane loops (:func:`penrisk.core.kernel._lanes_advance_fixed` and ``_adaptive``) vectorise only if it holds
     no call when LLVM's loop vectoriser runs, which is before LLVM inlines numba's calls;
     so every function of the step is inlined there in numba's IR.  Everywhere else the
     calls stay calls that LLVM inlines as usual: numba-IR inlining at every call site
     made a model variant take ten times longer to compile.  Use as
     ``@jit(inline=lane_inline)``.
     """
-    return caller.func_id.func_name == LANE_LOOP
+    return caller.func_id.func_name.startswith(LANE_LOOP)
 
 
 def jit(function=None, **overrides):

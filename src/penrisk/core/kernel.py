@@ -37,14 +37,16 @@ from penrisk.core.forces import (
     drag_force,
     friction_force,
     hermite_peak,
+    larger,
     limiter_force,
     series_stiffness,
 )
 from penrisk.core.layout import (
-    CD, CMS, DIAM, DT, E_SOIL, F_LIM, G0, GRAV, GUARD, HAS_LL, K0, K_LL, K_STOP, L_BODY,
-    M_PL, M_PRIM, MU, N_OUTPUTS, N_TRACE, NU, O_BOTTOMED, O_CRUSH, O_DEPTH,
-    O_DIVERGED, O_ENERGY, O_EXPOSED, O_NOSE_G, O_NSTEPS, O_PAYLOAD_G, O_PULSE, O_STEP_ERR,
-    O_T_STOP, O_TIMED_OUT, RHO, ROCK_BLUNT, ROCK_D, ROCK_M, STROKE, V0,
+    CD, CMS, DEPTH_TOL, DIAM, DT, E_SOIL, F_LIM, G0, GRAV, GUARD, HAS_LL, K0, K_LL, K_STOP,
+    L_BODY, M_PL, M_PRIM, MU, N_TRACE, NU, O_BOTTOMED, O_CRUSH, O_DEPTH, O_DIVERGED,
+    O_DT_MAX, O_DT_MIN, O_ENERGY, O_EXPOSED, O_NOSE_G, O_NREJ, O_NSTEPS, O_PAYLOAD_G, O_PULSE,
+    O_STEP_ERR, O_T_STOP, O_TIMED_OUT, O_TOL_MISSED, PEAK_TOL, RHO, ROCK_BLUNT, ROCK_D,
+    ROCK_M, STROKE, V0,
 )
 
 # >>> effect hooks
@@ -86,12 +88,35 @@ not at 8), more and the lanes left idle at the end of a block cost more."""
 (S_Z, S_V, S_Y, S_U, S_A1, S_B1, S_P1, S_Q1, S_ZMAX, S_CMAX, S_WSOIL, S_WLL, S_ERR, S_N,
  S_DEPTH, S_PPEAK, S_NPEAK, S_BOTT, S_DELTA, S_SPREV, S_SMID, S_ZOLD, S_VOLD, S_TURN,
  S_MERGE, S_STOP, S_DIVERGED, S_EVENT, S_FMS, S_FDD, S_FFR, S_FEFF, S_FLL, S_SNOSE,
- S_NEXT_REC, S_PTOP, S_PBIN, S_PADD) = range(38)
-N_STATE = 38
+ S_NEXT_REC, S_PTOP, S_PBIN, S_PADD, S_H, S_T, S_HLAST, S_HMIN, S_HMAX, S_NREJ,
+ S_MISSED, S_YOLD, S_UOLD, S_AOLD, S_BOLD, S_ZMOLD, S_CMOLD, S_RISE_PL, S_RISE_NOSE,
+ S_PEAKSTEP) = range(54)
+N_STATE = 54
+# S_H is the step the lane tries next, S_HLAST the one its last accepted step took, S_T
+# its time; S_HMIN / S_HMAX the extremes of the accepted steps, S_NREJ the rejections and
+# S_MISSED a step accepted at the floor H_MIN_S although it missed the tolerances.
+# Under step control a step's start (S_ZOLD ... S_CMOLD: state, accelerations, history) is
+# kept for the scalar pass, which looks for a peak inside a step that S_PEAKSTEP flags;
+# S_RISE_PL / S_RISE_NOSE: the signal was rising at the end of the last step.
 (C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_MTOT, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
- C_RUNAWAY, C_VPRIM0, C_VPL0) = range(23)
-N_CONST = 23
+ C_RUNAWAY, C_VPRIM0, C_VPL0, C_ADAPT, C_INV_TOLZ, C_TAU, C_TOLP, C_TMAX) = range(28)
+N_CONST = 28
+
+# ---- step control (rows with depth_tol_m > 0; the model docs, "Steps chosen by accuracy")
+LOCAL_TOL_FRACTION = 0.1
+"""A step's estimated position error may be this fraction of ``depth_tol_m``: local errors
+of successive steps add up (and a velocity error grows into a depth error) before the
+deepest point; the fraction is set from the global errors measured against dt = 1e-6 s
+(``tests/test_step_control.py``)."""
+H_MIN_S = 1e-8
+"""Smallest step the control takes [s]; a step of this size that misses the tolerances is
+accepted and flags ``tolerance_missed``."""
+H_MAX_S = 1e-3
+"""Largest step the control takes [s]: an impact lasts 10-200 ms, so a step this long
+can only be a coasting phase, and the stop test sees every millisecond."""
+ADAPTIVE_MAX_STEPS = 20_000_000
+"""Accepted steps after which an impact under step control gives up (``timed_out``)."""
 
 
 @jit
@@ -187,8 +212,10 @@ def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, m_prim,
     and ``(p1, q1)`` the soil and limiter powers there [W].
 
     Returns the new state ``(z, v, y, u)``, the derivatives and powers at its end, the
-    step's soil and limiter work [J], its embedded depth error [m], and the forces at its
-    end ``(F_ms, F_dd, F_fr, F_eff, F_LL, delta, bottomed)``.
+    step's soil and limiter work [J], its embedded error estimate of each state component
+    (2nd minus 3rd order, signed), the forces at its end ``(F_ms, F_dd, F_fr, F_eff, F_LL,
+    delta, bottomed)``, and the soil and limiter forces at the two inner stages (``t + h/2``
+    and ``t + 3h/4``), where the step control looks for a peak between step ends.
     """
     z2 = z + 0.5 * h * v
     v2 = v + 0.5 * h * a1
@@ -197,7 +224,9 @@ def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, m_prim,
     a2, b2, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
         z2, v2, y2, u2, z_max, c_max, table, at, rigid, m_prim, m_pl, m_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
-    p2 = (fms + fdd + ffr + feff) * v2
+    f_soil2 = fms + fdd + ffr + feff
+    f_ll2 = fll
+    p2 = f_soil2 * v2
     q2 = fll * (u2 - v2)
     z3 = z + 0.75 * h * v2
     v3 = v + 0.75 * h * a2
@@ -206,7 +235,9 @@ def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, m_prim,
     a3, b3, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
         z3, v3, y3, u3, z_max, c_max, table, at, rigid, m_prim, m_pl, m_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
-    p3 = (fms + fdd + ffr + feff) * v3
+    f_soil3 = fms + fdd + ffr + feff
+    f_ll3 = fll
+    p3 = f_soil3 * v3
     q3 = fll * (u3 - v3)
     zn = z + h * (2.0 / 9.0 * v + 1.0 / 3.0 * v2 + 4.0 / 9.0 * v3)
     vn = v + h * (2.0 / 9.0 * a1 + 1.0 / 3.0 * a2 + 4.0 / 9.0 * a3)
@@ -217,12 +248,15 @@ def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, m_prim,
     a4, b4, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
         zn, vn, yn, un, z_max, c_max, table, at, rigid, m_prim, m_pl, m_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
-    # Embedded 2nd-order solution minus the 3rd-order one, depth component.
-    err = abs(h * (-5.0 / 72.0 * v + 1.0 / 12.0 * v2 + 1.0 / 9.0 * v3 - 1.0 / 8.0 * vn))
+    # Embedded 2nd-order solution minus the 3rd-order one, each component (signed).
+    ez = h * (-5.0 / 72.0 * v + 1.0 / 12.0 * v2 + 1.0 / 9.0 * v3 - 1.0 / 8.0 * vn)
+    ev = h * (-5.0 / 72.0 * a1 + 1.0 / 12.0 * a2 + 1.0 / 9.0 * a3 - 1.0 / 8.0 * a4)
+    ey = h * (-5.0 / 72.0 * u + 1.0 / 12.0 * u2 + 1.0 / 9.0 * u3 - 1.0 / 8.0 * un)
+    eu = h * (-5.0 / 72.0 * b1 + 1.0 / 12.0 * b2 + 1.0 / 9.0 * b3 - 1.0 / 8.0 * b4)
     p4 = (fms + fdd + ffr + feff) * vn
     q4 = fll * (un - vn)
-    return (zn, vn, yn, un, a4, b4, p4, q4, w_soil, w_ll, err, fms, fdd, ffr, feff, fll,
-            delta, bott)
+    return (zn, vn, yn, un, a4, b4, p4, q4, w_soil, w_ll, ez, ev, ey, eu, fms, fdd, ffr,
+            feff, fll, delta, bott, f_soil2, f_ll2, f_soil3, f_ll3)
 
 
 @jit
@@ -230,7 +264,9 @@ def _setup(rows, i, t_max):
     """Per-impact constants of row ``i``, after the rock collision and any added mass.
 
     Returns ``(h, g, rigid, m_prim, m_pl, m_tot, drag_b, f_ms0, k_s, k_ser0, fric_c,
-    body_length, k_ll, f_lim, stroke, k_stop, guard, v_prim0, v_pl0, n_max, runaway)``.
+    body_length, k_ll, f_lim, stroke, k_stop, guard, v_prim0, v_pl0, n_max, runaway,
+    adaptive, inv_tol_pos, tau, peak_tol)``: the last four set the step control
+    (:func:`_control`); a fixed step has ``adaptive = False``.
     """
     row = rows[i]
     h = row[DT]
@@ -255,11 +291,23 @@ def _setup(rows, i, t_max):
     f_ms0, k_s, k_ser0 = bearing_stiffnesses(face * row[CMS], rho, g, area, row[E_SOIL],
                                              row[NU], bearing_radius)
     fric_c = row[MU] * row[K0] * rho * g * math.pi * row[DIAM]
-    n_max = int(math.ceil(t_max / h))
+    adaptive = row[DEPTH_TOL] > 0.0
+    n_max = ADAPTIVE_MAX_STEPS if adaptive else int(math.ceil(t_max / h))
     runaway = _RUNAWAY_FACTOR * (v0 + 1.0)
-    return (h, g, rigid, m_prim, m_pl, m_prim + m_pl, drag_b, f_ms0, k_s, k_ser0, fric_c,
+    # The time over which a velocity error becomes a depth error: the stop time of a body
+    # braked by its bearing alone from the energy bound on the depth (penrisk.core
+    # .stability.depth_bound), 2 z_bound / v0, at most t_max.
+    m_tot = m_prim + m_pl
+    mg = m_tot * g
+    ke0 = 0.5 * (m_prim * v_prim0 * v_prim0 + m_pl * v_pl0 * v_pl0)
+    z_bound = ((mg + math.sqrt(mg * mg + 2.0 * k_ser0 * ke0)) / k_ser0 if k_ser0 > 0.0
+               else 100.0 * row[L_BODY])
+    tau = min(2.0 * z_bound / max(v_prim0, 1e-9), t_max)
+    inv_tol_pos = 1.0 / (LOCAL_TOL_FRACTION * row[DEPTH_TOL]) if adaptive else 0.0
+    peak_tol = row[PEAK_TOL] if adaptive else 0.0
+    return (h, g, rigid, m_prim, m_pl, m_tot, drag_b, f_ms0, k_s, k_ser0, fric_c,
             row[L_BODY], row[K_LL], row[F_LIM], row[STROKE], row[K_STOP], row[GUARD],
-            v_prim0, v_pl0, n_max, runaway)
+            v_prim0, v_pl0, n_max, runaway, adaptive, inv_tol_pos, tau, peak_tol)
 
 
 @jit
@@ -322,17 +370,22 @@ def _pulse_width(hist, top, peak):
 
 
 @jit
-def _write_outputs(out, diverged, stopped, n, h, depth, payload_peak, nose_peak, delta,
+def _write_outputs(out, diverged, stopped, n, t, depth, payload_peak, nose_peak, delta,
                    bottomed, pulse_s, rigid, m_prim, m_pl, g, v_prim0, v_pl0, z, v, y, u,
-                   w_soil, w_ll, body_length, max_err):
-    """One ``OUTPUTS`` row from an impact's final state and running results."""
+                   w_soil, w_ll, body_length, max_err, dt_min, dt_max, n_rejected, missed):
+    """One ``OUTPUTS`` row from an impact's final state and running results (``t`` its
+    time [s])."""
+    out[O_DT_MIN] = dt_min
+    out[O_DT_MAX] = dt_max
+    out[O_NREJ] = n_rejected
+    out[O_TOL_MISSED] = 1.0 if missed else 0.0
     if diverged:
-        for k in range(N_OUTPUTS):
+        for k in range(O_DT_MIN):
             out[k] = np.nan
         out[O_DIVERGED] = 1.0
         out[O_BOTTOMED] = 0.0
         out[O_TIMED_OUT] = 0.0
-        out[O_T_STOP] = n * h
+        out[O_T_STOP] = t
         out[O_NSTEPS] = n
         return
     # The balance starts after the rock collision, whose inelastic loss is not soil work.
@@ -352,7 +405,7 @@ def _write_outputs(out, diverged, stopped, n, h, depth, payload_peak, nose_peak,
     out[O_CRUSH] = delta
     out[O_BOTTOMED] = 1.0 if bottomed else 0.0
     out[O_TIMED_OUT] = 0.0 if stopped else 1.0
-    out[O_T_STOP] = n * h
+    out[O_T_STOP] = t
     out[O_EXPOSED] = body_length - depth
     out[O_PULSE] = pulse_s
     out[O_DIVERGED] = 0.0
@@ -389,7 +442,8 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
     for k in range(rows.shape[1]):
         R[k * W + j] = rows[i, k]
     (h, g, rigid, m_prim, m_pl, m_tot, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length,
-     k_ll, f_lim, stroke, k_stop, guard, v_prim0, v_pl0, n_max, runaway) = _setup(rows, i, t_max)
+     k_ll, f_lim, stroke, k_stop, guard, v_prim0, v_pl0, n_max, runaway, adaptive,
+     inv_tol_pos, tau, peak_tol) = _setup(rows, i, t_max)
     inv_pl_g0 = 1.0 / (m_pl * G0)
     inv_prim_g0 = 1.0 / (m_prim * G0)
     C[C_H * W + j] = h
@@ -415,6 +469,11 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
     C[C_RUNAWAY * W + j] = runaway
     C[C_VPRIM0 * W + j] = v_prim0
     C[C_VPL0 * W + j] = v_pl0
+    C[C_ADAPT * W + j] = 1.0 if adaptive else 0.0
+    C[C_INV_TOLZ * W + j] = inv_tol_pos
+    C[C_TAU * W + j] = tau
+    C[C_TOLP * W + j] = peak_tol
+    C[C_TMAX * W + j] = t_max
     a1, b1, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
         0.0, v_prim0, 0.0, v_pl0, 0.0, 0.0, R, (j, 1, W), rigid, m_prim, m_pl, m_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
@@ -431,6 +490,11 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
     S[S_NPEAK * W + j] = (fsoil - fll) * inv_prim_g0
     S[S_SPREV * W + j] = fll * inv_pl_g0
     S[S_DELTA * W + j] = delta
+    # A fixed step's extremes and last step are its step; step control tracks its own.
+    S[S_H * W + j] = h
+    S[S_HLAST * W + j] = h
+    S[S_HMIN * W + j] = np.inf if adaptive else h
+    S[S_HMAX * W + j] = 0.0 if adaptive else h
     for k in range(_PULSE_BINS):
         pulse[j, k] = 0.0
     S[S_PTOP * W + j] = _pulse_top(fll * inv_pl_g0)
@@ -456,6 +520,7 @@ def _lane_idle(j, S, C):
     for k in range(N_CONST):
         C[k * W + j] = 1.0
     C[C_H * W + j] = 0.0
+    C[C_ADAPT * W + j] = 0.0
     C[C_NMAX * W + j] = np.inf
     C[C_RUNAWAY * W + j] = np.inf
     S[S_NEXT_REC * W + j] = np.inf
@@ -463,102 +528,364 @@ def _lane_idle(j, S, C):
     S[S_V * W + j] = 1.0
 
 
+@jit(inline=lane_inline)
+def _step_factor(e):
+    """The next step over this one, from the error ratio ``e`` of a step (accepted while
+    ``e <= 1``): ``0.9 e**(-1/3)`` for a third-order local error, clipped to [0.2, 5] and
+    rounded down to a ladder of factors.  The ladder is a chain of selects: a cube root is
+    a libm call, which would take the lane loop off SIMD."""
+    f = 0.2
+    f = 0.25 if e <= 46.656 else f
+    f = 0.3 if e <= 27 else f
+    f = 0.4 if e <= 11.3906 else f
+    f = 0.5 if e <= 5.832 else f
+    f = 0.6 if e <= 3.375 else f
+    f = 0.7 if e <= 2.12536 else f
+    f = 0.8 if e <= 1.42383 else f
+    f = 0.9 if e <= 1 else f
+    f = 1.0 if e <= 0.729 else f
+    f = 1.2 if e <= 0.421875 else f
+    f = 1.5 if e <= 0.216 else f
+    f = 2.0 if e <= 0.091125 else f
+    f = 2.5 if e <= 0.046656 else f
+    f = 3.0 if e <= 0.027 else f
+    f = 4.0 if e <= 0.0113906 else f
+    f = 5.0 if e <= 0.005832 else f
+    return f
+
+
+@jit(inline=lane_inline)
+def _advance_lane(S, C, R, j, adaptive):
+    """One step of lane ``j``; returns whether it flagged an event for the scalar pass.
+
+    ``adaptive`` is a constant of each caller (:func:`_lanes_advance_fixed`,
+    :func:`_lanes_advance_adaptive`): inlined with ``False``, every select on ``accept``
+    folds away and the fixed-step lane loop is the one it was before step control existed.
+
+    A lane under step control (``C_ADAPT``) may reject its step: its state, history,
+    results and time then stay as they were (every update below is a select on
+    ``accept``), and it retries with a smaller ``h``.  The error ratio of a step is the
+    largest of (each at most 1 for the tolerances to hold):
+
+    - the embedded position errors ``|e_z|, |e_y|`` and the velocity errors times the
+      impact's time scale ``tau |e_v|, tau |e_u|``, over ``LOCAL_TOL_FRACTION depth_tol``;
+    - the limiter force error ``k |e_y - e_z|`` (``k`` the limiter's stiffness, the hard
+      stop's when bottomed or on the guard) over ``peak_rel_tol`` of the larger of the crush
+      force and the payload peak so far;
+    - a peak between the step's ends: how far a signal at the inner stages rises above both
+      its step-end value and the peak so far, over half ``peak_rel_tol`` of that peak (a
+      kink or a spike the step ends would miss, sampled at ``t + h/2`` and ``t + 3h/4``).
+
+    A fixed-step lane accepts every step, and computes exactly what it did before.
+    """
+    W = LANES
+    adapt = adaptive & (C[C_ADAPT * W + j] != 0.0)
+    h = S[S_H * W + j]
+    z = S[S_Z * W + j]
+    v = S[S_V * W + j]
+    y = S[S_Y * W + j]
+    u = S[S_U * W + j]
+    z_max = S[S_ZMAX * W + j]
+    c_max = S[S_CMAX * W + j]
+    rigid = C[C_RIGID * W + j] != 0.0
+    (zn, vn, yn, un, a4, b4, p4, q4, dw_soil, dw_ll, ez, ev, ey, eu, fms, fdd, ffr, feff,
+     fll, delta, bott, f_soil2, f_ll2, f_soil3, f_ll3) = _step(
+        z, v, y, u, S[S_A1 * W + j], S[S_B1 * W + j], S[S_P1 * W + j], S[S_Q1 * W + j],
+        z_max, c_max, h, R, (j, 1, W), rigid, C[C_MPRIM * W + j],
+        C[C_MPL * W + j], C[C_MTOT * W + j], C[C_G * W + j], C[C_DRAG * W + j],
+        C[C_FMS0 * W + j], C[C_KS * W + j], C[C_KSER0 * W + j], C[C_FRIC * W + j],
+        C[C_LBODY * W + j], C[C_KLL * W + j], C[C_FLIM * W + j], C[C_STROKE * W + j],
+        C[C_KSTOP * W + j], C[C_GUARD * W + j])
+    inv_pl = C[C_INV_PL * W + j]
+    inv_prim = C[C_INV_PRIM * W + j]
+    fsoil = fms + fdd + ffr + feff
+    s_pl = fll * inv_pl
+    s_nose = (fsoil - fll) * inv_prim
+    peak_old = S[S_PPEAK * W + j]
+    nose_old = S[S_NPEAK * W + j]
+    # ---- step control: the error ratio (meaningless, and unused, on a fixed step)
+    tau = C[C_TAU * W + j]
+    e_pos = larger(larger(abs(ez), abs(ey)), tau * larger(abs(ev), abs(eu))) * C[C_INV_TOLZ * W + j]
+    tol_p = C[C_TOLP * W + j]
+    # The limiter force error k |e_c| per unit step (so that it cannot add up over the
+    # many steps of a payload ringing on its limiter to more than the tolerance), while it
+    # can still move a peak: the payload's until it reaches the crush force (the limiter
+    # caps it there unless it bottoms), the nose's while its signal is within half its peak.
+    cn = yn - zn
+    stiff = bott | (cn < -C[C_GUARD * W + j])
+    k_ll = C[C_KSTOP * W + j] if stiff else C[C_KLL * W + j]
+    k_ll = 0.0 if rigid else k_ll
+    f_lim = C[C_FLIM * W + j]
+    pl_settled = (peak_old >= f_lim * inv_pl) & (not stiff)
+    pl_live = (s_pl >= 0.5 * peak_old) & (not pl_settled)
+    nose_live = s_nose >= 0.5 * nose_old
+    w_pl = (inv_pl / larger(peak_old, 0.25 * f_lim * inv_pl)) if pl_live else 0.0
+    w_nose = (inv_prim / larger(nose_old, 1e-300)) if nose_live else 0.0
+    e_force = k_ll * abs(ey - ez) * tau * larger(w_pl, w_nose) / (h * tol_p)
+    # A history turning inside the step: the stages after the turn read the history of the
+    # step's start (docs/model/baseline.md), so their force misses the unloading since the
+    # turn, k * (peak - now) = k |x''| t^2 / 2, which over the time t since the turn makes a
+    # velocity error k |x''| t^3 / (6 m).  It is made small like the velocity errors above,
+    # so a step that carries a turn ends close after it.  The limiter's compression turning
+    # while it crushes (the end of the crush: k_LL), and the nose turning on fresh soil
+    # while the payload still moves down (k_s; a turn that ends the impact leaves no error
+    # behind but the depth's, which the Hermite peak takes care of).
+    inv_m_red = (inv_pl + inv_prim) * G0
+    cd0 = u - v
+    cd1 = un - vn
+    cdd = b4 - a4
+    c_turn = (cd0 > 0.0) & (cd1 < 0.0) & ((y - z) >= c_max)
+    t_c = -cd1 / larger(-cdd, 1e-300)
+    t_c = h if t_c > h else t_c
+    e_turn_c = (k_ll * abs(cdd) * t_c * t_c * t_c * (inv_m_red / 6.0)) if c_turn else 0.0
+    z_turn = (v > 0.0) & (vn < 0.0) & (z >= z_max) & (un > 0.0)
+    t_z = -vn / larger(-a4, 1e-300)
+    t_z = h if t_z > h else t_z
+    e_turn_z = ((C[C_KS * W + j] * abs(a4) * t_z * t_z * t_z * (inv_prim * G0 / 6.0)) if z_turn
+                else 0.0)
+    e_turn = tau * larger(e_turn_c, e_turn_z) * C[C_INV_TOLZ * W + j]
+    # A kink of the limiter law inside the step: its stiffness jumps by dk where the
+    # payload lifts off its seat (e = 0), where the elastic range ends (e = F_lim / k_LL:
+    # into the crush plateau, or onto the hard stop once the stroke is used) and at the
+    # guard (c = -guard).  The embedded estimate does not see a kink (both solutions read
+    # the same stages); the velocity error it leaves is about dk |c'| h^2 th (1 - th) /
+    # (2 m), th the kink's place in the step.  A step with too large an error is retried to
+    # end just past the kink (at th from the switching function's two end values), so
+    # that each side of the kink is integrated smoothly.
+    k_ll0 = C[C_KLL * W + j]
+    c0 = y - z
+    e0 = c0 - S[S_DELTA * W + j]
+    e1 = cn - delta
+    c_el = f_lim / k_ll0
+    guard = C[C_GUARD * W + j]
+    used = S[S_DELTA * W + j] >= C[C_STROKE * W + j]
+    rate = (0.0 if rigid else 0.5 * (abs(cd0) + abs(cd1)) * h * h * inv_m_red * 0.5 * tau
+            * C[C_INV_TOLZ * W + j])
+    th_s = e0 / (e0 - e1)
+    e_k_s = (k_ll0 * rate * th_s * (1.0 - th_s)) if ((e0 > 0.0) != (e1 > 0.0)) else 0.0
+    th_e = (e0 - c_el) / (e0 - e1)
+    dk_e = abs(C[C_KSTOP * W + j] - k_ll0) if used else k_ll0
+    e_k_e = (dk_e * rate * th_e * (1.0 - th_e)) if ((e0 > c_el) != (e1 > c_el)) else 0.0
+    th_g = (c0 + guard) / (c0 - cn)
+    e_k_g = ((C[C_KSTOP * W + j] * rate * th_g * (1.0 - th_g))
+             if ((c0 > -guard) != (cn > -guard)) else 0.0)
+    e_kink = e_k_s
+    th_kink = th_s
+    th_kink = th_e if e_k_e > e_kink else th_kink
+    e_kink = larger(e_kink, e_k_e)
+    th_kink = th_g if e_k_g > e_kink else th_kink
+    e_kink = larger(e_kink, e_k_g)
+    e = larger(larger(larger(e_pos, e_force), e_turn), e_kink)
+    at_floor = h <= H_MIN_S
+    within = e <= 1.0
+    acc = (not adapt) | within | at_floor
+    missed = adapt & (not within) & at_floor
+    if adaptive:  # a constant: the fixed-step loop keeps none of this
+        # Rejected for a kink: retry to end just past it; otherwise the error ladder.
+        h_next = (h * (1.01 * th_kink) if ((e_kink > 1.0) & (e_kink >= e))
+                  else h * _step_factor(e))
+        # A retry is always shorter, so every impact moves on (down to the floor H_MIN_S).
+        h_next = h_next if (acc | (h_next < 0.9 * h)) else 0.9 * h
+        h_next = H_MIN_S if h_next < H_MIN_S else h_next
+        h_next = H_MAX_S if h_next > H_MAX_S else h_next
+        S[S_H * W + j] = h_next if adapt else h
+        S[S_NREJ * W + j] += 0.0 if acc else 1.0
+        S[S_MISSED * W + j] = 1.0 if missed else S[S_MISSED * W + j]
+        S[S_T * W + j] += h if acc else 0.0
+        S[S_HLAST * W + j] = h if acc else S[S_HLAST * W + j]
+        h_lo = S[S_HMIN * W + j]
+        S[S_HMIN * W + j] = h if (acc & (h < h_lo)) else h_lo
+        h_hi = S[S_HMAX * W + j]
+        S[S_HMAX * W + j] = h if (acc & (h > h_hi)) else h_hi
+        # A peak inside the step: the signal turns from rising to falling in it (sampled at
+        # the ends and the inner stages) and may top the peak so far (allowing for twice
+        # the curvature the samples show); the scalar pass then searches the step.
+        pl_1 = S[S_SPREV * W + j]
+        pl_2 = f_ll2 * inv_pl
+        pl_3 = f_ll3 * inv_pl
+        pl_top = larger(larger(pl_2, pl_3), s_pl)
+        pl_max = (((S[S_RISE_PL * W + j] != 0.0) | (pl_2 > pl_1)) & (s_pl < pl_3)) | (
+            larger(pl_2, pl_3) > larger(pl_1, s_pl))
+        pl_near = pl_top + 2.0 * abs(pl_1 - 2.0 * pl_2 + s_pl) + tol_p * pl_top >= peak_old
+        no_1 = S[S_SNOSE * W + j]
+        no_2 = (f_soil2 - f_ll2) * inv_prim
+        no_3 = (f_soil3 - f_ll3) * inv_prim
+        no_top = larger(larger(no_2, no_3), s_nose)
+        no_max = (((S[S_RISE_NOSE * W + j] != 0.0) | (no_2 > no_1)) & (s_nose < no_3)) | (
+            larger(no_2, no_3) > larger(no_1, s_nose))
+        no_near = no_top + 2.0 * abs(no_1 - 2.0 * no_2 + s_nose) + tol_p * no_top >= nose_old
+        peak_step = acc & adapt & ((pl_max & pl_near) | (no_max & no_near))
+        S[S_PEAKSTEP * W + j] = 1.0 if peak_step else 0.0
+        S[S_RISE_PL * W + j] = (1.0 if s_pl > pl_3 else 0.0) if acc else S[S_RISE_PL * W + j]
+        S[S_RISE_NOSE * W + j] = ((1.0 if s_nose > no_3 else 0.0) if acc
+                                  else S[S_RISE_NOSE * W + j])
+        S[S_YOLD * W + j] = y
+        S[S_UOLD * W + j] = u
+        S[S_AOLD * W + j] = S[S_A1 * W + j]
+        S[S_BOLD * W + j] = S[S_B1 * W + j]
+        S[S_ZMOLD * W + j] = z_max
+        S[S_CMOLD * W + j] = c_max
+    # ---- the accepted step
+    S[S_WSOIL * W + j] += dw_soil if acc else 0.0
+    S[S_WLL * W + j] += dw_ll if acc else 0.0
+    e_max = S[S_ERR * W + j]
+    S[S_ERR * W + j] = abs(ez) if (acc & (abs(ez) > e_max)) else e_max
+    n = S[S_N * W + j] + (1.0 if acc else 0.0)
+    S[S_N * W + j] = n
+    runaway = C[C_RUNAWAY * W + j]
+    diverged = acc & (not ((abs(zn) < runaway) & (abs(vn) < runaway) & (abs(yn) < runaway)
+                           & (abs(un) < runaway)))
+    turn = acc & (v > 0.0) & (vn <= 0.0)
+    depth = S[S_DEPTH * W + j]
+    S[S_DEPTH * W + j] = zn if (acc & (not turn) & (zn > depth)) else depth
+    S[S_ZOLD * W + j] = z
+    S[S_VOLD * W + j] = v
+    S[S_ZMAX * W + j] = zn if (acc & (zn > z_max)) else z_max
+    S[S_CMAX * W + j] = cn if (acc & (cn > c_max)) else c_max
+    S[S_Z * W + j] = zn if acc else z
+    S[S_V * W + j] = vn if acc else v
+    S[S_Y * W + j] = yn if acc else y
+    S[S_U * W + j] = un if acc else u
+    S[S_A1 * W + j] = a4 if acc else S[S_A1 * W + j]
+    S[S_B1 * W + j] = b4 if acc else S[S_B1 * W + j]
+    S[S_P1 * W + j] = p4 if acc else S[S_P1 * W + j]
+    S[S_Q1 * W + j] = q4 if acc else S[S_Q1 * W + j]
+    S[S_DELTA * W + j] = delta if acc else S[S_DELTA * W + j]
+    S[S_FMS * W + j] = fms if acc else S[S_FMS * W + j]
+    S[S_FDD * W + j] = fdd if acc else S[S_FDD * W + j]
+    S[S_FFR * W + j] = ffr if acc else S[S_FFR * W + j]
+    S[S_FEFF * W + j] = feff if acc else S[S_FEFF * W + j]
+    S[S_FLL * W + j] = fll if acc else S[S_FLL * W + j]
+    peak = s_pl if (acc & (s_pl > peak_old)) else peak_old
+    S[S_PPEAK * W + j] = peak
+    S[S_NPEAK * W + j] = s_nose if (acc & (s_nose > nose_old)) else nose_old
+    S[S_SNOSE * W + j] = s_nose if acc else S[S_SNOSE * W + j]
+    S[S_BOTT * W + j] = 1.0 if (acc & bott) else S[S_BOTT * W + j]
+    s_prev = S[S_SPREV * W + j]
+    s_mid = 0.5 * (s_prev + s_pl)
+    S[S_SPREV * W + j] = s_pl if acc else s_prev
+    S[S_SMID * W + j] = s_mid
+    # Pulse width: only levels above half the running peak can matter at the end.
+    pulse_on = acc & (s_mid >= 0.5 * peak) & (s_mid > 0.0) & (not diverged)
+    top = S[S_PTOP * W + j]
+    widen = pulse_on & (s_mid >= top)
+    S[S_PBIN * W + j] = 0.0 if widen else _pulse_bin(s_mid if pulse_on else 0.0, top)
+    S[S_PADD * W + j] = h if (pulse_on & (not widen)) else 0.0
+    stopped = acc & (vn <= 0.0) & (un <= 0.0)
+    timed_out = acc & ((n >= C[C_NMAX * W + j]) | (adapt & (S[S_T * W + j] >= C[C_TMAX * W + j])))
+    record = acc & (n >= S[S_NEXT_REC * W + j])
+    S[S_TURN * W + j] = 1.0 if turn else 0.0
+    S[S_MERGE * W + j] = 1.0 if widen else 0.0
+    S[S_STOP * W + j] = 1.0 if stopped else 0.0
+    S[S_DIVERGED * W + j] = 1.0 if diverged else 0.0
+    event = diverged | turn | widen | stopped | timed_out | record
+    if adaptive:
+        event = event | (S[S_PEAKSTEP * W + j] != 0.0)
+    S[S_EVENT * W + j] = 1.0 if event else 0.0
+    return event
+
+
 @jit
-def _lanes_advance(S, C, R, pulse):
-    """One step of every lane; returns how many lanes flagged an event for the scalar pass.
+def _lanes_advance_fixed(S, C, R, pulse):
+    """One fixed step of every lane; returns how many lanes flagged an event.
 
     No branch in the first loop may differ between lanes (see the module doc); the second
     adds each lane's pulse time to its histogram, a scattered write LLVM leaves scalar.
     """
-    W = LANES
     n_events = 0
-    for j in range(W):
-        h = C[C_H * W + j]
-        z = S[S_Z * W + j]
-        v = S[S_V * W + j]
-        y = S[S_Y * W + j]
-        u = S[S_U * W + j]
-        z_max = S[S_ZMAX * W + j]
-        c_max = S[S_CMAX * W + j]
-        rigid = C[C_RIGID * W + j] != 0.0
-        (zn, vn, yn, un, a4, b4, p4, q4, dw_soil, dw_ll, err, fms, fdd, ffr, feff, fll,
-         delta, bott) = _step(
-            z, v, y, u, S[S_A1 * W + j], S[S_B1 * W + j], S[S_P1 * W + j], S[S_Q1 * W + j],
-            z_max, c_max, h, R, (j, 1, W), rigid, C[C_MPRIM * W + j],
-            C[C_MPL * W + j], C[C_MTOT * W + j], C[C_G * W + j], C[C_DRAG * W + j],
-            C[C_FMS0 * W + j], C[C_KS * W + j], C[C_KSER0 * W + j], C[C_FRIC * W + j],
-            C[C_LBODY * W + j], C[C_KLL * W + j], C[C_FLIM * W + j], C[C_STROKE * W + j],
-            C[C_KSTOP * W + j], C[C_GUARD * W + j])
-        S[S_WSOIL * W + j] += dw_soil
-        S[S_WLL * W + j] += dw_ll
-        e_max = S[S_ERR * W + j]
-        S[S_ERR * W + j] = err if err > e_max else e_max
-        n = S[S_N * W + j] + 1.0
-        S[S_N * W + j] = n
-        runaway = C[C_RUNAWAY * W + j]
-        diverged = not ((abs(zn) < runaway) & (abs(vn) < runaway) & (abs(yn) < runaway)
-                        & (abs(un) < runaway))
-        turn = (v > 0.0) & (vn <= 0.0)
-        depth = S[S_DEPTH * W + j]
-        S[S_DEPTH * W + j] = zn if ((not turn) & (zn > depth)) else depth
-        S[S_ZOLD * W + j] = z
-        S[S_VOLD * W + j] = v
-        S[S_ZMAX * W + j] = zn if zn > z_max else z_max
-        cn = yn - zn
-        S[S_CMAX * W + j] = cn if cn > c_max else c_max
-        S[S_Z * W + j] = zn
-        S[S_V * W + j] = vn
-        S[S_Y * W + j] = yn
-        S[S_U * W + j] = un
-        S[S_A1 * W + j] = a4
-        S[S_B1 * W + j] = b4
-        S[S_P1 * W + j] = p4
-        S[S_Q1 * W + j] = q4
-        S[S_DELTA * W + j] = delta
-        S[S_FMS * W + j] = fms
-        S[S_FDD * W + j] = fdd
-        S[S_FFR * W + j] = ffr
-        S[S_FEFF * W + j] = feff
-        S[S_FLL * W + j] = fll
-        fsoil = fms + fdd + ffr + feff
-        s_pl = fll * C[C_INV_PL * W + j]
-        s_nose = (fsoil - fll) * C[C_INV_PRIM * W + j]
-        peak = S[S_PPEAK * W + j]
-        peak = s_pl if s_pl > peak else peak
-        S[S_PPEAK * W + j] = peak
-        nose = S[S_NPEAK * W + j]
-        S[S_NPEAK * W + j] = s_nose if s_nose > nose else nose
-        S[S_SNOSE * W + j] = s_nose
-        S[S_BOTT * W + j] = 1.0 if bott else S[S_BOTT * W + j]
-        s_mid = 0.5 * (S[S_SPREV * W + j] + s_pl)
-        S[S_SPREV * W + j] = s_pl
-        S[S_SMID * W + j] = s_mid
-        # Pulse width: only levels above half the running peak can matter at the end.
-        pulse_on = (s_mid >= 0.5 * peak) & (s_mid > 0.0) & (not diverged)
-        top = S[S_PTOP * W + j]
-        widen = pulse_on & (s_mid >= top)
-        S[S_PBIN * W + j] = 0.0 if widen else _pulse_bin(s_mid if pulse_on else 0.0, top)
-        S[S_PADD * W + j] = h if (pulse_on & (not widen)) else 0.0
-        stopped = (vn <= 0.0) & (un <= 0.0)
-        timed_out = n >= C[C_NMAX * W + j]
-        record = n >= S[S_NEXT_REC * W + j]
-        S[S_TURN * W + j] = 1.0 if turn else 0.0
-        S[S_MERGE * W + j] = 1.0 if widen else 0.0
-        S[S_STOP * W + j] = 1.0 if stopped else 0.0
-        S[S_DIVERGED * W + j] = 1.0 if diverged else 0.0
-        event = diverged | turn | widen | stopped | timed_out | record
-        S[S_EVENT * W + j] = 1.0 if event else 0.0
-        n_events += 1 if event else 0
-    for j in range(W):
-        pulse[j, int(S[S_PBIN * W + j])] += S[S_PADD * W + j]
+    for j in range(LANES):
+        n_events += 1 if _advance_lane(S, C, R, j, False) else 0
+    for j in range(LANES):
+        pulse[j, int(S[S_PBIN * LANES + j])] += S[S_PADD * LANES + j]
     return n_events
+
+
+@jit
+def _lanes_advance_adaptive(S, C, R, pulse):
+    """One step of every lane under step control (tried, and accepted or rejected)."""
+    n_events = 0
+    for j in range(LANES):
+        n_events += 1 if _advance_lane(S, C, R, j, True) else 0
+    for j in range(LANES):
+        pulse[j, int(S[S_PBIN * LANES + j])] += S[S_PADD * LANES + j]
+    return n_events
+
+
+PEAK_SAMPLES = 8
+"""Sub-intervals of a step searched for a peak inside it (see :func:`_lane_peak_search`)."""
+
+
+@jit
+def _lane_peak_search(S, C, R, j):
+    """Raise lane ``j``'s payload and nose peaks to the largest signal inside its last step.
+
+    The state inside the step is the cubic Hermite interpolant through its two ends
+    (positions with their velocities, velocities with their accelerations: third-order
+    accurate, like the step); the forces are evaluated on it at ``PEAK_SAMPLES - 1`` inner
+    points, with the history of the step's start as the stages read it.  Sampled so, a
+    smooth peak is missed by ``s'' (h / 16)^2 / 2`` at most, a 64th of what the step
+    ends alone miss; the step control flags the steps that need it (a signal turning from
+    rising to falling that may top the peak so far)."""
+    W = LANES
+    h = S[S_HLAST * W + j]
+    z0 = S[S_ZOLD * W + j]
+    v0 = S[S_VOLD * W + j]
+    y0 = S[S_YOLD * W + j]
+    u0 = S[S_UOLD * W + j]
+    a0 = S[S_AOLD * W + j]
+    b0 = S[S_BOLD * W + j]
+    z1 = S[S_Z * W + j]
+    v1 = S[S_V * W + j]
+    y1 = S[S_Y * W + j]
+    u1 = S[S_U * W + j]
+    a1 = S[S_A1 * W + j]
+    b1 = S[S_B1 * W + j]
+    inv_pl = C[C_INV_PL * W + j]
+    inv_prim = C[C_INV_PRIM * W + j]
+    peak = S[S_PPEAK * W + j]
+    nose = S[S_NPEAK * W + j]
+    for k in range(1, PEAK_SAMPLES):
+        th = k / PEAK_SAMPLES
+        h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
+        h10 = th * (1.0 - th) * (1.0 - th) * h
+        h01 = th * th * (3.0 - 2.0 * th)
+        h11 = th * th * (th - 1.0) * h
+        _a, _b, fms, fdd, ffr, feff, fll, _d, _bo = _derivs(
+            h00 * z0 + h10 * v0 + h01 * z1 + h11 * v1, h00 * v0 + h10 * a0 + h01 * v1 + h11 * a1,
+            h00 * y0 + h10 * u0 + h01 * y1 + h11 * u1, h00 * u0 + h10 * b0 + h01 * u1 + h11 * b1,
+            S[S_ZMOLD * W + j], S[S_CMOLD * W + j], R, (j, 1, W), C[C_RIGID * W + j] != 0.0,
+            C[C_MPRIM * W + j], C[C_MPL * W + j], C[C_MTOT * W + j], C[C_G * W + j],
+            C[C_DRAG * W + j], C[C_FMS0 * W + j], C[C_KS * W + j], C[C_KSER0 * W + j],
+            C[C_FRIC * W + j], C[C_LBODY * W + j], C[C_KLL * W + j], C[C_FLIM * W + j],
+            C[C_STROKE * W + j], C[C_KSTOP * W + j], C[C_GUARD * W + j])
+        peak = max(peak, fll * inv_pl)
+        nose = max(nose, (fms + fdd + ffr + feff - fll) * inv_prim)
+    S[S_PPEAK * W + j] = peak
+    S[S_NPEAK * W + j] = nose
+
+
+@jit
+def _lane_time(S, C, j):
+    """Time of lane ``j`` after its last accepted step [s]: ``n h`` on a fixed step (as
+    before step control existed, to the last bit), the sum of its steps otherwise."""
+    W = LANES
+    if C[C_ADAPT * W + j] != 0.0:
+        return S[S_T * W + j]
+    return S[S_N * W + j] * C[C_H * W + j]
+
+
+@jit
+def _lane_timed_out(S, C, j):
+    W = LANES
+    return (S[S_N * W + j] >= C[C_NMAX * W + j]) or (
+        C[C_ADAPT * W + j] != 0.0 and S[S_T * W + j] >= C[C_TMAX * W + j])
 
 
 @jit
 def _lane_record(trace, k, S, C, j):
     """Trace record ``k`` of lane ``j``: its state and forces after its last step."""
     W = LANES
-    _record(trace, k, S[S_N * W + j] * C[C_H * W + j], S[S_Z * W + j], S[S_V * W + j],
+    _record(trace, k, _lane_time(S, C, j), S[S_Z * W + j], S[S_V * W + j],
             S[S_Y * W + j], S[S_U * W + j], S[S_FMS * W + j], S[S_FDD * W + j],
             S[S_FFR * W + j], S[S_FEFF * W + j], S[S_FLL * W + j], S[S_SPREV * W + j],
             S[S_SNOSE * W + j])
@@ -569,12 +896,13 @@ def _lane_finish(out, S, C, j, pulse):
     W = LANES
     _write_outputs(
         out, S[S_DIVERGED * W + j] != 0.0, S[S_STOP * W + j] != 0.0, S[S_N * W + j],
-        C[C_H * W + j], S[S_DEPTH * W + j], S[S_PPEAK * W + j], S[S_NPEAK * W + j],
+        _lane_time(S, C, j), S[S_DEPTH * W + j], S[S_PPEAK * W + j], S[S_NPEAK * W + j],
         S[S_DELTA * W + j], S[S_BOTT * W + j] != 0.0,
         _pulse_width(pulse, S[S_PTOP * W + j], S[S_PPEAK * W + j]), C[C_RIGID * W + j] != 0.0,
         C[C_MPRIM * W + j], C[C_MPL * W + j], C[C_G * W + j], C[C_VPRIM0 * W + j],
         C[C_VPL0 * W + j], S[S_Z * W + j], S[S_V * W + j], S[S_Y * W + j], S[S_U * W + j],
-        S[S_WSOIL * W + j], S[S_WLL * W + j], C[C_LBODY * W + j], S[S_ERR * W + j])
+        S[S_WSOIL * W + j], S[S_WLL * W + j], C[C_LBODY * W + j], S[S_ERR * W + j],
+        S[S_HMIN * W + j], S[S_HMAX * W + j], S[S_NREJ * W + j], S[S_MISSED * W + j] != 0.0)
 
 
 @jit
@@ -590,7 +918,7 @@ def _lane_take(rows, index, k, j, t_max, S, C, R, pulse, lane_k, lane_slot,
 
 
 @jit
-def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len):
+def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len, adaptive):
     """Integrate rows ``index[k]`` of ``rows``, ``LANES`` impacts at a time, into ``out``.
 
     Each lane takes the next impact of ``index`` as soon as its own ends, so no lane waits
@@ -598,7 +926,8 @@ def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_l
     ``trace_slot[i] >= 0`` asks for row ``i``'s time series in ``traces[trace_slot[i]]``
     (``(n_records, N_TRACE)``), a record every ``trace_stride`` steps and one at the end
     (for an impact that diverged, its runaway state); ``trace_len[slot]`` receives the
-    number written.  ``t_max > 0``: every impact takes at least one step.
+    number written.  ``t_max > 0``: every impact takes at least one step.  ``adaptive``:
+    the rows are all under step control (``depth_tol_m > 0``), or all on a fixed step.
     """
     W = LANES
     n = index.shape[0]
@@ -620,7 +949,11 @@ def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_l
             taken += 1
             active += 1
     while active > 0:
-        if _lanes_advance(S, C, R, pulse) == 0:
+        if adaptive:
+            n_events = _lanes_advance_adaptive(S, C, R, pulse)
+        else:
+            n_events = _lanes_advance_fixed(S, C, R, pulse)
+        if n_events == 0:
             continue
         for j in range(W):
             if S[S_EVENT * W + j] == 0.0 or lane_k[j] < 0:
@@ -630,18 +963,20 @@ def run_lanes(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_l
             if not diverged:
                 if S[S_TURN * W + j] != 0.0:
                     zp = hermite_peak(S[S_ZOLD * W + j], S[S_VOLD * W + j], S[S_Z * W + j],
-                                      S[S_V * W + j], C[C_H * W + j])
+                                      S[S_V * W + j], S[S_HLAST * W + j])
                     if zp > S[S_DEPTH * W + j]:
                         S[S_DEPTH * W + j] = zp
+                if S[S_PEAKSTEP * W + j] != 0.0:
+                    _lane_peak_search(S, C, R, j)
                 if S[S_MERGE * W + j] != 0.0:
                     S[S_PTOP * W + j] = _pulse_add(pulse[j], S[S_PTOP * W + j],
-                                                   S[S_SMID * W + j], C[C_H * W + j])
+                                                   S[S_SMID * W + j], S[S_HLAST * W + j])
                 if S[S_N * W + j] >= S[S_NEXT_REC * W + j]:
                     S[S_NEXT_REC * W + j] += trace_stride
                     if lane_rec[j] < traces.shape[1]:
                         _lane_record(traces[slot], lane_rec[j], S, C, j)
                         lane_rec[j] += 1
-                if S[S_STOP * W + j] == 0.0 and S[S_N * W + j] < C[C_NMAX * W + j]:
+                if S[S_STOP * W + j] == 0.0 and not _lane_timed_out(S, C, j):
                     continue
             i = index[lane_k[j]]
             if slot >= 0:
@@ -680,16 +1015,30 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
     per_thread = 1 if per_thread < 1 else (8 if per_thread > 8 else per_thread)
     n_blocks = _THREADS * per_thread
     for b in prange(n_blocks):
-        run_lanes(rows, np.arange(b, m, n_blocks), t_max, out, trace_slot, traces,
-                  trace_stride, trace_len)
+        _run_block(rows, np.arange(b, m, n_blocks), t_max, out, trace_slot, traces,
+                   trace_stride, trace_len)
+
+
+@jit
+def _run_block(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len):
+    """Rows ``index`` through :func:`run_lanes`: those on a fixed step, then those under
+    step control (each lane loop is compiled for one kind)."""
+    adaptive = rows[index, DEPTH_TOL] > 0.0
+    fixed = index[~adaptive]
+    if fixed.shape[0] > 0:
+        run_lanes(rows, fixed, t_max, out, trace_slot, traces, trace_stride, trace_len, False)
+    controlled = index[adaptive]
+    if controlled.shape[0] > 0:
+        run_lanes(rows, controlled, t_max, out, trace_slot, traces, trace_stride, trace_len,
+                  True)
 
 
 @jit
 def run_serial(rows, t_max, out):
     """The same integration on one thread, without traces (for benchmarks and dask workers)."""
     n = rows.shape[0]
-    run_lanes(rows, np.arange(n), t_max, out, np.full(n, -1, dtype=np.int64),
-              np.zeros((0, 1, N_TRACE)), 1, np.zeros(0, dtype=np.int64))
+    _run_block(rows, np.arange(n), t_max, out, np.full(n, -1, dtype=np.int64),
+               np.zeros((0, 1, N_TRACE)), 1, np.zeros(0, dtype=np.int64))
 
 
 EFFECT_GRID_Z = 12

@@ -15,7 +15,8 @@ from penrisk.core.quantities import G0_MPS2, IMPACT_INPUTS, TRACE_CHANNELS
 # ---- input row: the quantities of penrisk.core.quantities.IMPACT_INPUTS, in order ---
 INPUTS = tuple(q.name for q in IMPACT_INPUTS)
 (V0, GRAV, M_PRIM, M_PL, HAS_LL, F_LIM, K_LL, STROKE, K_STOP, GUARD, DIAM, L_BODY, L_NOSE,
- R_OGIVE, RHO, E_SOIL, NU, MU, K0, CD, CMS, DT, ROCK_D, ROCK_M, ROCK_BLUNT) = range(len(INPUTS))
+ R_OGIVE, RHO, E_SOIL, NU, MU, K0, CD, CMS, DT, ROCK_D, ROCK_M, ROCK_BLUNT, DEPTH_TOL,
+ PEAK_TOL) = range(len(INPUTS))
 N_INPUTS = len(INPUTS)
 
 # ---- output row -----------------------------------------------------------------
@@ -33,9 +34,14 @@ OUTPUTS = (
     "energy_residual",     # (E_in - E_out) / E_in of the work balance [-]
     "n_steps",             # RK23 steps taken [-]
     "max_step_error_m",    # largest embedded (2nd vs 3rd order) depth error of a step [m]
+    "dt_min_s",            # smallest step taken [s]
+    "dt_max_s",            # largest step taken [s]
+    "n_rejected",          # steps the step control rejected and retried [-]
+    "tolerance_missed",    # 1.0 if a step at the floor size missed the tolerances
 )
 (O_DEPTH, O_PAYLOAD_G, O_NOSE_G, O_CRUSH, O_BOTTOMED, O_TIMED_OUT, O_T_STOP, O_EXPOSED,
- O_PULSE, O_DIVERGED, O_ENERGY, O_NSTEPS, O_STEP_ERR) = range(len(OUTPUTS))
+ O_PULSE, O_DIVERGED, O_ENERGY, O_NSTEPS, O_STEP_ERR, O_DT_MIN, O_DT_MAX, O_NREJ,
+ O_TOL_MISSED) = range(len(OUTPUTS))
 N_OUTPUTS = len(OUTPUTS)
 
 # ---- trace channels (recorded for the impacts asked for only) -------------------

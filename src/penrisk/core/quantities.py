@@ -114,6 +114,10 @@ IMPACT_INPUTS = (
     _q("rock_mass_kg", "kg", "mass of the rock the nose meets", 0, _INF),
     _q("rock_bluntness", "1", "bearing and drag of a nose-riding rock relative to its disc",
        0, _INF),
+    _q("depth_tol_m", "m", "depth tolerance of the adaptive step control", 0, _INF,
+       "0: a fixed step dt_s; > 0: each step chosen for this depth accuracy, dt_s the first"),
+    _q("peak_rel_tol", "1", "relative tolerance of the peak decelerations", 0, _INF,
+       "read with depth_tol_m > 0"),
 )
 
 # ---- other inputs -------------------------------------------------------------------
@@ -126,7 +130,6 @@ OTHER_INPUTS = (
        "as drop-test tables give it; the kernel reads stroke_m"),
     _q("stone_diameter_m", "m", "diameter of the stones at a drop test's impact site", 0, _INF),
     _q("t_max_s", "s", "give-up time of one impact", 0, _INF),
-    _q("depth_tol_m", "m", "depth tolerance that chooses the step", 0, _INF),
 )
 
 # ---- results of one impact ----------------------------------------------------------
@@ -152,6 +155,12 @@ IMPACT_RESULTS = (
     _q("n_steps", "1", "RK23 steps taken", 0, _INF),
     _q("max_step_error_m", "m", "largest embedded error estimate of the depth in one step",
        0, _INF),
+    _q("dt_min_s", "s", "smallest RK23 step taken", 0, _INF),
+    _q("dt_max_s", "s", "largest RK23 step taken", 0, _INF),
+    _q("n_rejected", "1", "RK23 steps rejected by the step control and retried", 0, _INF),
+    _q("tolerance_missed", "1",
+       "a step at the smallest allowed size missed the tolerances: accuracy not assured",
+       flag=True),
 )
 
 # ---- time series of one impact ------------------------------------------------------

@@ -141,4 +141,7 @@ def check_step(rows: np.ndarray, labels=None, extra: dict | None = None) -> None
         x = f"{smallest:.2g}"
         raise StepSizeError(f"{head}\nUse dt <= {x} s (simulate: --set solver.dt_s={x}; "
                             f"compare, calibrate, diagnose: --dt {x}; a campaign: [solver] "
-                            f"dt_s = {x}, or depth_tol_m; Python: Solver(dt_s={x}))")
+                            f"dt_s = {x}; Python: Solver(dt_s={x})), or state the accuracy "
+                            f"instead of a step and let the step control choose stable steps "
+                            f"(simulate: --set solver.depth_tol_m=1e-4; a campaign: [solver] "
+                            f"depth_tol_m = 1e-4; Python: Solver(depth_tol_m=1e-4))")

@@ -742,7 +742,8 @@ def drop_test_impacts(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None,
         Soils that replace the campaign's own (e.g. calibrated ones), by soil name; a soil
         not in it is built from the dataset's ``soil_*`` variables.
     solver : Solver, optional
-        Integration settings for every impact (default :class:`Solver()`).
+        Integration settings for every impact (default a fixed 1e-5 s step, the step
+        ``compare`` and ``calibrate`` use: a fit needs outputs smooth in its parameters).
 
     Returns
     -------
@@ -758,7 +759,7 @@ def drop_test_impacts(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None,
         If a test's soil has no ``Cd`` or ``Cms`` (naming the soil and its tests), or an
         impact is physically impossible.
     """
-    solver = Solver() if solver is None else solver
+    solver = Solver(dt_s=1e-5) if solver is None else solver
     soils = {} if soils is None else dict(soils)
     where = ds.attrs.get("campaign_path", "the campaign")
     ids = [str(t) for t in ds["test_id"].values]

@@ -1,0 +1,202 @@
+"""The step control meets the tolerances it is given, against the same impacts on a fixed
+step of 1e-6 s, over every shipped probe, soil and limiter branch (crushing, bottoming, the
+guard, a rigid payload, rock hits) and with effects; and it stays reproducible.
+
+The reference is the kernel's fixed-step path, which ``test_bench`` holds against two
+independent implementations (NumPy RK23 and a plain C loop, to 1e-9 m) and
+``test_kernel_physics`` against closed forms and third-order convergence; the fine step is
+a hundred times finer than what the step control takes.  The size knob
+(``PENRISK_TEST_SIZE=full``) samples more impacts and every library effect.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import penrisk
+from penrisk.core.layout import DEPTH_TOL, DT, INPUTS, PEAK_TOL
+from penrisk.presets import LAB, MARS_DEM, MML, SYAR, WF34
+from penrisk.rows import rows_from_table
+
+from conftest import FULL
+
+N = 24 if FULL else 8
+RNG_SEED = 13
+TOLERANCES = [(1e-4, 0.01), (1e-5, 0.01)]
+
+
+def _limiter(probe, **changes):
+    return dataclasses.replace(probe, limiter=dataclasses.replace(probe.limiter, **changes))
+
+
+GUARDED = _limiter(MML, f_lim_N=1e6, guard_m=1e-4)
+
+
+def _cases():
+    rng = np.random.default_rng(RNG_SEED)
+    mml_v = rng.uniform(40.0, 60.0, N)
+    lab_v = rng.uniform(3.0, 10.0, N)
+    rock = rng.uniform(0.05, 0.4, N)
+    return {
+        # probe, soil, columns
+        "lab/wf34": (LAB, WF34, {"v0_mps": lab_v}),
+        "lab/syar": (LAB, SYAR, {"v0_mps": lab_v}),
+        "lab 3.31 kN limiter (crushes)": (_limiter(LAB, f_lim_N=3310.0), WF34, {"v0_mps": lab_v}),
+        "lab rigid": (dataclasses.replace(LAB, limiter=None), WF34, {"v0_mps": lab_v}),
+        "mml/mars-dem": (MML, MARS_DEM, {"v0_mps": mml_v}),
+        "mml rigid": (dataclasses.replace(MML, limiter=None), MARS_DEM, {"v0_mps": mml_v}),
+        # a weak limiter runs out of stroke: the payload slams into the hard stop, rings,
+        # lifts off and comes back onto it
+        "mml bottoming": (MML, MARS_DEM, {"v0_mps": mml_v,
+                                          "f_lim_N": rng.uniform(5e3, 15e3, N)}),
+        # a stiff mount that never crushes, with a guard close above the seat: the payload
+        # rings on it, lifts off and meets the guard
+        "mml guard": (GUARDED, MARS_DEM, {"v0_mps": mml_v}),
+        "mml rock hits": (MML, MARS_DEM, {"v0_mps": mml_v, "rock_diameter_m": rock,
+                                          "rock_mass_kg": 2700.0 * np.pi * rock**3 / 6.0}),
+    }
+
+
+CASES = _cases()
+
+
+def _rows(case, model=penrisk.BASELINE):
+    probe, soil, cols = CASES[case]
+    return rows_from_table(cols, penrisk.Impact(probe, soil, 50.0), model)
+
+
+def _controlled(rows, depth_tol, peak_tol):
+    r = rows.copy()
+    r[:, DEPTH_TOL] = depth_tol
+    r[:, PEAK_TOL] = peak_tol
+    return r
+
+
+def _fixed(rows, dt):
+    r = rows.copy()
+    r[:, DT] = dt
+    r[:, DEPTH_TOL] = 0.0
+    r[:, PEAK_TOL] = 0.0
+    return r
+
+
+def _assert_met(rows, depth_tol, peak_tol, model=penrisk.BASELINE, what=""):
+    got, _ = penrisk.run_rows(_controlled(rows, depth_tol, peak_tol), model=model)
+    ref, _ = penrisk.run_rows(_fixed(rows, 1e-6), model=model)
+    assert not got["tolerance_missed"].any(), what
+    assert not (got["diverged"] | got["timed_out"]).any(), what
+    depth_err = np.abs(got["depth_m"] - ref["depth_m"])
+    assert depth_err.max() <= depth_tol, (what, depth_err.max())
+    for peak in ("payload_peak_g", "nose_peak_g"):
+        rel = np.abs(got[peak] / ref[peak] - 1.0)
+        assert rel.max() <= peak_tol, (what, peak, rel.max())
+    np.testing.assert_array_equal(got["bottomed"], ref["bottomed"], err_msg=what)
+    # fewer steps than the fixed 1e-5 s would take (a payload ringing on a stiff mount
+    # keeps its peak in play the whole impact: about half; most cases take far fewer)
+    assert got["n_steps"].mean() < 0.6 * ref["n_steps"].mean() / 10, what
+    return got, ref
+
+
+@pytest.mark.parametrize("depth_tol,peak_tol", TOLERANCES)
+@pytest.mark.parametrize("case", list(CASES))
+def test_tolerances_are_met_against_a_fine_fixed_step(case, depth_tol, peak_tol):
+    _assert_met(_rows(case), depth_tol, peak_tol, what=case)
+
+
+def test_the_cases_reach_the_branches_they_are_named_for():
+    """The bottoming case bottoms, the guard case meets the guard, the rock case hits
+    rocks that ride on the nose and rocks that are pushed aside."""
+    rows = _rows("mml bottoming")
+    ref, _ = penrisk.run_rows(_fixed(rows, 1e-5))
+    assert ref["bottomed"].any() and not ref["bottomed"].all()
+    r = penrisk.simulate(penrisk.Impact(GUARDED, MARS_DEM,
+                                        float(CASES["mml guard"][2]["v0_mps"][0]),
+                                        solver=penrisk.Solver(dt_s=1e-5)))
+    c = r.trace["y_m"].values - r.trace["z_m"].values
+    assert c.min() < -GUARDED.limiter.guard_m  # the payload lifted past the guard
+    d = CASES["mml rock hits"][2]["rock_diameter_m"]
+    assert (d >= MML.diameter_m).any() and (d < MML.diameter_m).any()
+
+
+EFFECTS = (list(penrisk.effects.LIBRARY) if FULL else ["nose_ogive", "depth_hardening"])
+
+
+@pytest.mark.parametrize("effect", EFFECTS)
+def test_tolerances_are_met_with_an_effect(effect):
+    model = penrisk.Model([effect])
+    for case in ("lab/wf34", "mml/mars-dem"):
+        _assert_met(_rows(case, model)[: max(4, N // 2)], 1e-4, 0.01, model=model,
+                    what=f"{effect} on {case}")
+
+
+def test_the_error_falls_with_the_tolerance():
+    rows = np.vstack([_rows("lab/wf34")[:4], _rows("mml/mars-dem")[:4]])
+    ref, _ = penrisk.run_rows(_fixed(rows, 1e-6))
+    errs, steps = [], []
+    for tol in (1e-3, 1e-4, 1e-5, 1e-6):
+        got, _ = penrisk.run_rows(_controlled(rows, tol, 0.01))
+        errs.append(np.abs(got["depth_m"] - ref["depth_m"]).max())
+        steps.append(got["n_steps"].mean())
+        assert errs[-1] <= tol
+    assert steps == sorted(steps)  # a tighter tolerance takes more steps
+    assert errs[-1] < errs[0] / 10
+
+
+def test_work_energy_balance_holds_under_step_control():
+    rows = np.vstack([_rows(c)[:3] for c in CASES])
+    got, _ = penrisk.run_rows(_controlled(rows, 1e-5, 0.01))
+    assert np.abs(got["energy_residual"]).max() < 1e-5
+
+
+def test_results_do_not_depend_on_threads_order_or_batch():
+    """Each impact takes its own steps whatever its lane, its neighbours, the block it is
+    dealt to and the thread count: bit for bit."""
+    rows = _controlled(np.vstack([_rows(c) for c in CASES]), 1e-4, 0.01)
+    a, _ = penrisk.run_rows(rows, parallel=True)
+    b, _ = penrisk.run_rows(rows, parallel=False)
+    perm = np.random.default_rng(0).permutation(len(rows))
+    c, _ = penrisk.run_rows(rows[perm], parallel=True)
+    # a batch mixing fixed-step rows in changes nothing for the controlled ones
+    mixed = np.vstack([rows, _fixed(rows[:5], 1e-5)])
+    d, _ = penrisk.run_rows(mixed, parallel=True)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+        np.testing.assert_array_equal(a[k][perm], c[k], err_msg=k)
+        np.testing.assert_array_equal(a[k], d[k][: len(rows)], err_msg=k)
+
+
+def test_a_tolerance_below_reach_is_flagged_not_silently_missed():
+    # 1e-15 m cannot be met by steps of 1e-8 s (the floor) on this impact's events
+    r = penrisk.simulate(penrisk.Impact(LAB, WF34, 5.0, solver=penrisk.Solver(
+        depth_tol_m=1e-15, t_max_s=0.2)), trace=False)
+    assert r.tolerance_missed
+    ok = penrisk.simulate(penrisk.Impact(LAB, WF34, 5.0), trace=False)
+    assert not ok.tolerance_missed
+
+
+def test_a_step_alone_is_a_fixed_step_and_the_result_says_which_steps_were_taken():
+    fixed = penrisk.simulate(penrisk.Impact(MML, MARS_DEM, 50.0, solver=penrisk.Solver(dt_s=1e-5)),
+                             trace=False)
+    assert fixed.dt_min_s == fixed.dt_max_s == 1e-5 and fixed.n_rejected == 0
+    ctrl = penrisk.simulate(penrisk.Impact(MML, MARS_DEM, 50.0), trace=True)
+    assert ctrl.dt_min_s < ctrl.dt_max_s and ctrl.n_steps < fixed.n_steps / 4
+    # the trace holds every accepted step, on its own times
+    t = ctrl.trace["time"].values
+    assert len(t) == ctrl.n_steps + 1
+    np.testing.assert_allclose(np.diff(t).min(), ctrl.dt_min_s, rtol=1e-9)
+    np.testing.assert_allclose(t[-1], ctrl.t_stop_s, rtol=1e-12)
+
+
+def test_solver_settings_are_checked():
+    with pytest.raises(penrisk.ParameterError, match="peak_rel_tol"):
+        penrisk.Solver(peak_rel_tol=2.0).validate()
+    with pytest.raises(penrisk.ParameterError, match="depth_tol_m"):
+        penrisk.Solver(depth_tol_m=-1.0).validate()
+    assert penrisk.Solver().adaptive and not penrisk.Solver(dt_s=1e-5).adaptive
+    assert penrisk.Solver(dt_s=2e-6, depth_tol_m=1e-4).adaptive  # a first step, then control
+    rows = _rows("lab/wf34")[:1]
+    rows[0, PEAK_TOL] = 0.0
+    with pytest.raises(penrisk.ParameterError, match="peak_rel_tol"):
+        penrisk.rows.validate_rows(rows)
+    assert INPUTS.index("depth_tol_m") == DEPTH_TOL
