@@ -197,8 +197,11 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
         # do: the control keeps each step stable and accurate.
         extra = model.stability_terms(rows)
         rows[:, DT] = np.minimum(rows[:, DT], SAFETY * max_stable_dt(rows, extra))
+    # Labels name the samples in a refused fixed step's message; under step control
+    # nothing is refused, and 10^6 of them took 0.8 s to format.
+    labels = None if cfg.solver.adaptive else [f"sample {i}" for i in idx]
     res, _ = run_rows(rows, model=model, t_max_s=cfg.solver.t_max_s, parallel=parallel,
-                      labels=[f"sample {i}" for i in idx])
+                      labels=labels)
     for k, col in effect_cols.items():
         out[k] = col
     for k in RESULT_VARIABLES:

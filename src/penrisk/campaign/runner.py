@@ -526,9 +526,26 @@ def _assemble(cfg: CampaignConfig, part: Path, out_path: Path) -> None:
     try:
         with h5netcdf.File(tmp, "w") as f:
             f.dimensions = {"sample": cfg.samples}
-            chunk = min(cfg.samples, 65536)
+            # HDF5 chunks of the campaign's own chunk size: each campaign chunk then fills
+            # whole HDF5 chunks, written and compressed once.  (Chunks of 65536 rows took
+            # every 10^4-row write as a read, decompress and recompress of a partly written
+            # chunk: 2.6 s of a 10^5-sample run, most of the file's writing.)
+            chunk = min(cfg.samples, cfg.chunk_size, 2**20)
             variables = {}
+            # Chunks are written in runs of at least 2^17 rows: a write costs about 1.4 ms
+            # whatever its size (a 10^6-sample campaign made 3000 of them, 4 s).
+            pending: list[tuple[int, int, dict]] = []
+
+            def flush():
+                if not pending:
+                    return
+                lo, hi = pending[0][0], pending[-1][1]
+                for name in pending[0][2]:
+                    variables[name][lo:hi] = np.concatenate([a[name] for _, _, a in pending])
+                pending.clear()
+
             for i0, i1, arrays in _load_chunks(cfg, part):
+                cast = {}
                 for name, a in arrays.items():
                     if name == "sample":
                         dtype = np.int64
@@ -536,13 +553,22 @@ def _assemble(cfg: CampaignConfig, part: Path, out_path: Path) -> None:
                         dtype = np.int8
                     else:
                         dtype = a.dtype
+                    cast[name] = a.astype(dtype)
                     if name not in variables:
+                        # Flags, classes and counts shrink 5-100x under gzip; the sampled
+                        # and simulated floats only to 0.83 of their size, for most of the
+                        # writing time (25 ms per 10^5 values): they are stored as they are.
+                        packed = ({"compression": "gzip", "compression_opts": 1,
+                                   "shuffle": True} if np.dtype(dtype).kind in "biu" else {})
                         v = f.create_variable(name, ("sample",), dtype, chunks=(chunk,),
-                                              compression="gzip", compression_opts=1)
+                                              **packed)
                         for k, val in attrs.get(name, {"units": "1", "long_name": name}).items():
                             v.attrs[k] = val
                         variables[name] = v
-                    variables[name][i0:i1] = a.astype(dtype)
+                pending.append((i0, i1, cast))
+                if i1 - pending[0][0] >= 2**17:
+                    flush()
+            flush()
             f.attrs.update(_provenance(cfg, plan, __version__))
         os.replace(tmp, out_path)
     except OSError as exc:  # a full disk, ...; h5py names no errno, only its message

@@ -100,7 +100,7 @@ def friction_force(z, v, fric_c, body_length):
     partly = 0.5 * z * z
     buried = body_length * (z - 0.5 * body_length)
     embedded = partly if z <= body_length else buried
-    s = v / FRICTION_BAND_MPS
+    s = v * (1.0 / FRICTION_BAND_MPS)  # a multiply: a division is 8 cycles per 4 lanes
     s = 1.0 if s > 1.0 else s
     s = -1.0 if s < -1.0 else s
     return fric_c * embedded * s

@@ -100,15 +100,29 @@ N_STATE = 54
 # S_RISE_PL / S_RISE_NOSE: the signal was rising at the end of the last step.
 (C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_MTOT, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
- C_RUNAWAY, C_VPRIM0, C_VPL0, C_ADAPT, C_INV_TOLZ, C_TAU, C_TOLP, C_TMAX) = range(28)
-N_CONST = 28
+ C_RUNAWAY, C_VPRIM0, C_VPL0, C_ADAPT, C_INV_TOLZ, C_TAU, C_TOLP, C_TMAX, C_IPRIM,
+ C_IPL, C_ITOT, C_CEL, C_INV_MRED, C_KW_LL, C_KW_STOP, C_INV_TOLP) = range(36)
+N_CONST = 36
+# C_IPRIM, C_IPL, C_ITOT: the reciprocal masses [1/kg] (a division is the slowest vector
+# operation of a step: 8 cycles for 4 lanes; the step had 17 of them); C_CEL the limiter's
+# elastic range F_lim / k_LL [m]; C_INV_MRED one over the reduced mass of payload and
+# primary [1/kg]; C_KW_LL, C_KW_STOP a limiter stiffness times its natural frequency with
+# that mass [N/(m s)], for the force drift of the step control; C_INV_TOLP 1 / peak_rel_tol.
 
 # ---- step control (rows with depth_tol_m > 0; the model docs, "Steps chosen by accuracy")
-LOCAL_TOL_FRACTION = 0.1
+LOCAL_TOL_FRACTION = 0.05
 """A step's estimated position error may be this fraction of ``depth_tol_m``: local errors
 of successive steps add up (and a velocity error grows into a depth error) before the
 deepest point; the fraction is set from the global errors measured against dt = 1e-6 s
-(``tests/test_step_control.py``)."""
+(``tests/test_step_control.py``).  At 0.1, probes buried 2 m deep in soft drift (1000-1500
+steps) ended up to 1.1 tolerances short, on 3 of 3000 samples of the Mars campaign at
+1e-4 m and 7 of them at 1e-5 m; at 0.05 the largest error of those 3000 is 0.6 and 0.8
+tolerances (12 % more steps)."""
+FORCE_DRIFT = 3.0
+"""The limiter force error's drift over the impact is this times ``w tau k |e_c|`` (``w``
+the limiter's natural frequency, ``e_c`` the step's embedded compression error): RK23's
+amplitude error on a linear oscillator per step is ``(w h)^4 / 24``, 2 w h times the
+largest embedded estimate over the phase and about 3 w h times its phase average."""
 H_MIN_S = 1e-8
 """Smallest step the control takes [s]; a step of this size that misses the tolerances is
 accepted and flags ``tolerance_missed``."""
@@ -183,30 +197,32 @@ def _soil(z, v, z_max, table, at, drag_b, f_ms0, k_s, k_ser0, fric_c, body_lengt
 
 
 @jit(inline=lane_inline)
-def _derivs(z, v, y, u, z_max_hist, c_max_hist, table, at, rigid, m_prim, m_pl, m_tot, g,
-            drag_b, f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop,
+def _derivs(z, v, y, u, z_max_hist, c_max_hist, table, at, rigid, inv_prim, m_pl, inv_pl,
+            inv_tot, g, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop,
             guard):
-    """Accelerations and forces at one stage; history enters as ``max(hist, stage)``."""
+    """Accelerations and forces at one stage; history enters as ``max(hist, stage)``.
+    ``inv_prim, inv_pl, inv_tot``: one over the primary's, the payload's and their total
+    mass [1/kg]."""
     z_max = z if z > z_max_hist else z_max_hist
     f_ms, f_dd, f_fr, f_eff = _soil(z, v, z_max, table, at, drag_b, f_ms0, k_s, k_ser0,
                                     fric_c, body_length)
     f_soil = f_ms + f_dd + f_fr + f_eff
     # One body: the payload rides with the primary; F_LL is the internal force that
     # carries it, so F_LL / m_pl is what a payload accelerometer reads.
-    a_rigid = g - f_soil / m_tot
-    f_ll_rigid = m_pl * f_soil / m_tot
+    a_rigid = g - f_soil * inv_tot
+    f_ll_rigid = m_pl * f_soil * inv_tot
     f_ll, delta, bottomed = limiter_force(y - z, c_max_hist, k_ll, f_lim, stroke, k_stop,
                                           guard)
-    a_prim = g + (f_ll - f_soil) / m_prim
-    a_pl = g - f_ll / m_pl
+    a_prim = g + (f_ll - f_soil) * inv_prim
+    a_pl = g - f_ll * inv_pl
     return ((a_rigid if rigid else a_prim), (a_rigid if rigid else a_pl), f_ms, f_dd, f_fr,
             f_eff, (f_ll_rigid if rigid else f_ll), (0.0 if rigid else delta),
             (False if rigid else bottomed))
 
 
 @jit(inline=lane_inline)
-def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, m_prim, m_pl,
-          m_tot, g, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke,
+def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv_prim, m_pl,
+          inv_pl, inv_tot, g, drag_b, f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke,
           k_stop, guard):
     """One Bogacki-Shampine 3(2) step, FSAL: ``(a1, b1)`` are the derivatives at its start
     and ``(p1, q1)`` the soil and limiter powers there [W].
@@ -222,7 +238,7 @@ def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, m_prim,
     y2 = y + 0.5 * h * u
     u2 = u + 0.5 * h * b1
     a2, b2, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
-        z2, v2, y2, u2, z_max, c_max, table, at, rigid, m_prim, m_pl, m_tot, g, drag_b,
+        z2, v2, y2, u2, z_max, c_max, table, at, rigid, inv_prim, m_pl, inv_pl, inv_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
     f_soil2 = fms + fdd + ffr + feff
     f_ll2 = fll
@@ -233,7 +249,7 @@ def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, m_prim,
     y3 = y + 0.75 * h * u2
     u3 = u + 0.75 * h * b2
     a3, b3, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
-        z3, v3, y3, u3, z_max, c_max, table, at, rigid, m_prim, m_pl, m_tot, g, drag_b,
+        z3, v3, y3, u3, z_max, c_max, table, at, rigid, inv_prim, m_pl, inv_pl, inv_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
     f_soil3 = fms + fdd + ffr + feff
     f_ll3 = fll
@@ -246,7 +262,7 @@ def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, m_prim,
     w_soil = h * (2.0 / 9.0 * p1 + 1.0 / 3.0 * p2 + 4.0 / 9.0 * p3)
     w_ll = h * (2.0 / 9.0 * q1 + 1.0 / 3.0 * q2 + 4.0 / 9.0 * q3)
     a4, b4, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
-        zn, vn, yn, un, z_max, c_max, table, at, rigid, m_prim, m_pl, m_tot, g, drag_b,
+        zn, vn, yn, un, z_max, c_max, table, at, rigid, inv_prim, m_pl, inv_pl, inv_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
     # Embedded 2nd-order solution minus the 3rd-order one, each component (signed).
     ez = h * (-5.0 / 72.0 * v + 1.0 / 12.0 * v2 + 1.0 / 9.0 * v3 - 1.0 / 8.0 * vn)
@@ -296,13 +312,17 @@ def _setup(rows, i, t_max):
     runaway = _RUNAWAY_FACTOR * (v0 + 1.0)
     # The time over which a velocity error becomes a depth error: the stop time of a body
     # braked by its bearing alone from the energy bound on the depth (penrisk.core
-    # .stability.depth_bound), 2 z_bound / v0, at most t_max.
+    # .stability.depth_bound), 2 z_bound / v_cm, at most t_max.  v_cm is the speed of the
+    # two bodies' centre of mass: after a rock collision the primary starts at a few m/s
+    # and the payload at v0, and the payload's momentum drives the primary on (with the
+    # primary's speed, tau came out 50 times the impact's duration: 50 times too strict).
     m_tot = m_prim + m_pl
     mg = m_tot * g
     ke0 = 0.5 * (m_prim * v_prim0 * v_prim0 + m_pl * v_pl0 * v_pl0)
     z_bound = ((mg + math.sqrt(mg * mg + 2.0 * k_ser0 * ke0)) / k_ser0 if k_ser0 > 0.0
                else 100.0 * row[L_BODY])
-    tau = min(2.0 * z_bound / max(v_prim0, 1e-9), t_max)
+    v_cm = (m_prim * v_prim0 + m_pl * v_pl0) / m_tot
+    tau = min(2.0 * z_bound / max(v_cm, 1e-9), t_max)
     inv_tol_pos = 1.0 / (LOCAL_TOL_FRACTION * row[DEPTH_TOL]) if adaptive else 0.0
     peak_tol = row[PEAK_TOL] if adaptive else 0.0
     return (h, g, rigid, m_prim, m_pl, m_tot, drag_b, f_ms0, k_s, k_ser0, fric_c,
@@ -474,8 +494,18 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
     C[C_TAU * W + j] = tau
     C[C_TOLP * W + j] = peak_tol
     C[C_TMAX * W + j] = t_max
+    C[C_IPRIM * W + j] = 1.0 / m_prim
+    C[C_IPL * W + j] = 1.0 / m_pl
+    C[C_ITOT * W + j] = 1.0 / m_tot
+    C[C_CEL * W + j] = f_lim / k_ll
+    inv_m_red = 1.0 / m_prim + 1.0 / m_pl
+    C[C_INV_MRED * W + j] = inv_m_red
+    C[C_KW_LL * W + j] = 0.0 if rigid else k_ll * math.sqrt(k_ll * inv_m_red)
+    C[C_KW_STOP * W + j] = 0.0 if rigid else k_stop * math.sqrt(k_stop * inv_m_red)
+    C[C_INV_TOLP * W + j] = 1.0 / peak_tol if adaptive else 0.0
     a1, b1, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
-        0.0, v_prim0, 0.0, v_pl0, 0.0, 0.0, R, (j, 1, W), rigid, m_prim, m_pl, m_tot, g, drag_b,
+        0.0, v_prim0, 0.0, v_pl0, 0.0, 0.0, R, (j, 1, W), rigid, 1.0 / m_prim, m_pl, 1.0 / m_pl,
+        1.0 / m_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard)
     fsoil = fms + fdd + ffr + feff
     for k in range(N_STATE):
@@ -555,6 +585,27 @@ def _step_factor(e):
 
 
 @jit(inline=lane_inline)
+def _crossing(s0, s1, d0, d1, h):
+    """Where in a step (its fraction, in [0, 1]) a switching function crosses zero, from its
+    values ``s0, s1`` and rates ``d0, d1`` at the step's ends: the chord's root, refined by
+    two Newton steps on the cubic Hermite interpolant.  The chord alone lands short of a
+    curved crossing (the payload falling onto its seat while the primary decelerates), so
+    a step retried to end there crossed nothing, and the next one had to be retried too:
+    five rejected steps a contact on a payload that rattles on its seat."""
+    th = s0 / (s0 - s1)
+    for _ in range(2):
+        t2 = th * th
+        val = ((1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th) * s0 + th * (1.0 - th) * (1.0 - th) * h * d0
+               + t2 * (3.0 - 2.0 * th) * s1 + t2 * (th - 1.0) * h * d1)
+        slope = ((6.0 * t2 - 6.0 * th) * (s0 - s1) + (3.0 * t2 - 4.0 * th + 1.0) * h * d0
+                 + (3.0 * t2 - 2.0 * th) * h * d1)
+        nxt = th - val / slope
+        # A Newton step that leaves the step (a flat or turning interpolant) is not taken.
+        th = nxt if ((nxt > 0.0) & (nxt <= 1.0)) else th
+    return th
+
+
+@jit(inline=lane_inline)
 def _advance_lane(S, C, R, j, adaptive):
     """One step of lane ``j``; returns whether it flagged an event for the scalar pass.
 
@@ -591,8 +642,8 @@ def _advance_lane(S, C, R, j, adaptive):
     (zn, vn, yn, un, a4, b4, p4, q4, dw_soil, dw_ll, ez, ev, ey, eu, fms, fdd, ffr, feff,
      fll, delta, bott, f_soil2, f_ll2, f_soil3, f_ll3) = _step(
         z, v, y, u, S[S_A1 * W + j], S[S_B1 * W + j], S[S_P1 * W + j], S[S_Q1 * W + j],
-        z_max, c_max, h, R, (j, 1, W), rigid, C[C_MPRIM * W + j],
-        C[C_MPL * W + j], C[C_MTOT * W + j], C[C_G * W + j], C[C_DRAG * W + j],
+        z_max, c_max, h, R, (j, 1, W), rigid, C[C_IPRIM * W + j], C[C_MPL * W + j],
+        C[C_IPL * W + j], C[C_ITOT * W + j], C[C_G * W + j], C[C_DRAG * W + j],
         C[C_FMS0 * W + j], C[C_KS * W + j], C[C_KSER0 * W + j], C[C_FRIC * W + j],
         C[C_LBODY * W + j], C[C_KLL * W + j], C[C_FLIM * W + j], C[C_STROKE * W + j],
         C[C_KSTOP * W + j], C[C_GUARD * W + j])
@@ -607,21 +658,33 @@ def _advance_lane(S, C, R, j, adaptive):
     tau = C[C_TAU * W + j]
     e_pos = larger(larger(abs(ez), abs(ey)), tau * larger(abs(ev), abs(eu))) * C[C_INV_TOLZ * W + j]
     tol_p = C[C_TOLP * W + j]
-    # The limiter force error k |e_c| per unit step (so that it cannot add up over the
-    # many steps of a payload ringing on its limiter to more than the tolerance), while it
-    # can still move a peak: the payload's until it reaches the crush force (the limiter
-    # caps it there unless it bottoms), the nose's while its signal is within half its peak.
+    # The limiter force error, while it can still move a peak: the payload's until it
+    # reaches the crush force (the limiter caps it there unless it bottoms), the nose's
+    # while its signal is within half its peak.  Not the error of one step but its drift
+    # over the impact: a payload ringing on its limiter for ten periods carries the error
+    # of every step into its later peaks.  RK23's amplitude error on an oscillator of
+    # frequency w is about 2 w h times the embedded estimate |e_c| (the 3rd-order error
+    # against the 2nd-order one, at its largest over the phase; 3 w h |e_c| on average
+    # over the phase), so over the impact's time tau it adds up to FORCE_DRIFT w tau k |e_c|
+    # (docs/model/numerics.md).
     cn = yn - zn
     stiff = bott | (cn < -C[C_GUARD * W + j])
     k_ll = C[C_KSTOP * W + j] if stiff else C[C_KLL * W + j]
     k_ll = 0.0 if rigid else k_ll
+    k_w = C[C_KW_STOP * W + j] if stiff else C[C_KW_LL * W + j]
     f_lim = C[C_FLIM * W + j]
     pl_settled = (peak_old >= f_lim * inv_pl) & (not stiff)
     pl_live = (s_pl >= 0.5 * peak_old) & (not pl_settled)
     nose_live = s_nose >= 0.5 * nose_old
-    w_pl = (inv_pl / larger(peak_old, 0.25 * f_lim * inv_pl)) if pl_live else 0.0
-    w_nose = (inv_prim / larger(nose_old, 1e-300)) if nose_live else 0.0
-    e_force = k_ll * abs(ey - ez) * tau * larger(w_pl, w_nose) / (h * tol_p)
+    # The larger of the payload's and the nose's weight (one over the peak, in force),
+    # by one division: n1 / d1 >= n2 / d2 as n1 d2 >= n2 d1 (every term positive).
+    n1 = inv_pl if pl_live else 0.0
+    d1 = larger(peak_old, 0.25 * f_lim * inv_pl)
+    n2 = inv_prim if nose_live else 0.0
+    d2 = larger(nose_old, 1e-300)
+    first = n1 * d2 >= n2 * d1
+    w_peak = (n1 if first else n2) / (d1 if first else d2)
+    e_force = FORCE_DRIFT * k_w * abs(ey - ez) * tau * w_peak * C[C_INV_TOLP * W + j]
     # A history turning inside the step: the stages after the turn read the history of the
     # step's start (docs/model/baseline.md), so their force misses the unloading since the
     # turn, k * (peak - now) = k |x''| t^2 / 2, which over the time t since the turn makes a
@@ -630,7 +693,7 @@ def _advance_lane(S, C, R, j, adaptive):
     # while it crushes (the end of the crush: k_LL), and the nose turning on fresh soil
     # while the payload still moves down (k_s; a turn that ends the impact leaves no error
     # behind but the depth's, which the Hermite peak takes care of).
-    inv_m_red = (inv_pl + inv_prim) * G0
+    inv_m_red = C[C_INV_MRED * W + j]
     cd0 = u - v
     cd1 = un - vn
     cdd = b4 - a4
@@ -641,39 +704,47 @@ def _advance_lane(S, C, R, j, adaptive):
     z_turn = (v > 0.0) & (vn < 0.0) & (z >= z_max) & (un > 0.0)
     t_z = -vn / larger(-a4, 1e-300)
     t_z = h if t_z > h else t_z
-    e_turn_z = ((C[C_KS * W + j] * abs(a4) * t_z * t_z * t_z * (inv_prim * G0 / 6.0)) if z_turn
-                else 0.0)
+    e_turn_z = ((C[C_KS * W + j] * abs(a4) * t_z * t_z * t_z * (C[C_IPRIM * W + j] / 6.0))
+                if z_turn else 0.0)
     e_turn = tau * larger(e_turn_c, e_turn_z) * C[C_INV_TOLZ * W + j]
     # A kink of the limiter law inside the step: its stiffness jumps by dk where the
     # payload lifts off its seat (e = 0), where the elastic range ends (e = F_lim / k_LL:
     # into the crush plateau, or onto the hard stop once the stroke is used) and at the
     # guard (c = -guard).  The embedded estimate does not see a kink (both solutions read
     # the same stages); the velocity error it leaves is about dk |c'| h^2 th (1 - th) /
-    # (2 m), th the kink's place in the step.  A step with too large an error is retried to
-    # end just past the kink (at th from the switching function's two end values), so
-    # that each side of the kink is integrated smoothly.
+    # (2 m), th the kink's place in the step (from the chord of its switching function).
+    # A step with too large an error is retried to end just past the kink that causes
+    # it, placed more exactly by :func:`_crossing`, so that each side of the kink is
+    # integrated smoothly.
     k_ll0 = C[C_KLL * W + j]
     c0 = y - z
     e0 = c0 - S[S_DELTA * W + j]
     e1 = cn - delta
-    c_el = f_lim / k_ll0
+    c_el = C[C_CEL * W + j]
     guard = C[C_GUARD * W + j]
     used = S[S_DELTA * W + j] >= C[C_STROKE * W + j]
     rate = (0.0 if rigid else 0.5 * (abs(cd0) + abs(cd1)) * h * h * inv_m_red * 0.5 * tau
             * C[C_INV_TOLZ * W + j])
-    th_s = e0 / (e0 - e1)
+    inv_de = 1.0 / (e0 - e1)
+    th_s = e0 * inv_de
     e_k_s = (k_ll0 * rate * th_s * (1.0 - th_s)) if ((e0 > 0.0) != (e1 > 0.0)) else 0.0
-    th_e = (e0 - c_el) / (e0 - e1)
+    th_e = (e0 - c_el) * inv_de
     dk_e = abs(C[C_KSTOP * W + j] - k_ll0) if used else k_ll0
     e_k_e = (dk_e * rate * th_e * (1.0 - th_e)) if ((e0 > c_el) != (e1 > c_el)) else 0.0
     th_g = (c0 + guard) / (c0 - cn)
     e_k_g = ((C[C_KSTOP * W + j] * rate * th_g * (1.0 - th_g))
              if ((c0 > -guard) != (cn > -guard)) else 0.0)
+    # The switching function of the kink with the largest error, at the step's two ends.
     e_kink = e_k_s
-    th_kink = th_s
-    th_kink = th_e if e_k_e > e_kink else th_kink
+    sw0 = e0
+    sw1 = e1
+    pick = e_k_e > e_kink
+    sw0 = (e0 - c_el) if pick else sw0
+    sw1 = (e1 - c_el) if pick else sw1
     e_kink = larger(e_kink, e_k_e)
-    th_kink = th_g if e_k_g > e_kink else th_kink
+    pick = e_k_g > e_kink
+    sw0 = (c0 + guard) if pick else sw0
+    sw1 = (cn + guard) if pick else sw1
     e_kink = larger(e_kink, e_k_g)
     e = larger(larger(larger(e_pos, e_force), e_turn), e_kink)
     at_floor = h <= H_MIN_S
@@ -682,6 +753,7 @@ def _advance_lane(S, C, R, j, adaptive):
     missed = adapt & (not within) & at_floor
     if adaptive:  # a constant: the fixed-step loop keeps none of this
         # Rejected for a kink: retry to end just past it; otherwise the error ladder.
+        th_kink = _crossing(sw0, sw1, cd0, cd1, h)
         h_next = (h * (1.01 * th_kink) if ((e_kink > 1.0) & (e_kink >= e))
                   else h * _step_factor(e))
         # A retry is always shorter, so every impact moves on (down to the floor H_MIN_S).
@@ -854,8 +926,8 @@ def _lane_peak_search(S, C, R, j):
             h00 * z0 + h10 * v0 + h01 * z1 + h11 * v1, h00 * v0 + h10 * a0 + h01 * v1 + h11 * a1,
             h00 * y0 + h10 * u0 + h01 * y1 + h11 * u1, h00 * u0 + h10 * b0 + h01 * u1 + h11 * b1,
             S[S_ZMOLD * W + j], S[S_CMOLD * W + j], R, (j, 1, W), C[C_RIGID * W + j] != 0.0,
-            C[C_MPRIM * W + j], C[C_MPL * W + j], C[C_MTOT * W + j], C[C_G * W + j],
-            C[C_DRAG * W + j], C[C_FMS0 * W + j], C[C_KS * W + j], C[C_KSER0 * W + j],
+            C[C_IPRIM * W + j], C[C_MPL * W + j], C[C_IPL * W + j], C[C_ITOT * W + j],
+            C[C_G * W + j], C[C_DRAG * W + j], C[C_FMS0 * W + j], C[C_KS * W + j], C[C_KSER0 * W + j],
             C[C_FRIC * W + j], C[C_LBODY * W + j], C[C_KLL * W + j], C[C_FLIM * W + j],
             C[C_STROKE * W + j], C[C_KSTOP * W + j], C[C_GUARD * W + j])
         peak = max(peak, fll * inv_pl)
