@@ -50,6 +50,20 @@ def noisy_fit(noisy):
     return calibrate(noisy.path, cv=CV)
 
 
+def _assert_same_predictions(ev, pred, ref, ds):
+    """The evaluator's point predictions ``pred`` are compare's ``ref``, to the bit."""
+    e = ev.elements
+    for q in ("depth_m", "payload_peak_g", "nose_peak_g", "crush_mm"):
+        sel = e.quantity == q
+        np.testing.assert_array_equal(pred[sel], ref[f"predicted_{q}"].values[e.test[sel]])
+    t_all = ds["series_t_s"].values
+    for q in ("series_payload_g", "series_depth_m"):
+        sel = np.flatnonzero(e.quantity == q)
+        want = [ref[f"predicted_{q}"].values[i, np.flatnonzero(t_all[i] == t)[0]]
+                for i, t in zip(e.test[sel], e.time[sel])]
+        np.testing.assert_array_equal(pred[sel], want)
+
+
 def test_evaluator_reproduces_compare_and_runs_one_kernel_call(noisy):
     """With point interpolation the calibration's predictions are compare's, to the bit."""
     ds = read_drop_tests(noisy.path)
@@ -59,16 +73,7 @@ def test_evaluator_reproduces_compare_and_runs_one_kernel_call(noisy):
     out, pred = ev.run(cd, np.zeros((1, 0)))
     assert ev.n_calls == 1
     ref = predict_drop_tests(ds, dt_s=1e-5)
-    e = ev.elements
-    for q in ("depth_m", "payload_peak_g", "nose_peak_g", "crush_mm"):
-        sel = e.quantity == q
-        np.testing.assert_array_equal(pred[0][sel], ref[f"predicted_{q}"].values[e.test[sel]])
-    for q in ("series_payload_g", "series_depth_m"):
-        sel = np.flatnonzero(e.quantity == q)
-        t_all = ds["series_t_s"].values
-        want = [ref[f"predicted_{q}"].values[i, np.flatnonzero(t_all[i] == t)[0]]
-                for i, t in zip(e.test[sel], e.time[sel])]
-        np.testing.assert_array_equal(pred[0][sel], want)
+    _assert_same_predictions(ev, pred[0], ref, ds)
     # many trials, still one kernel call
     out, pred = ev.run(np.repeat(cd, 3, axis=0), np.zeros((3, 0)))
     assert ev.n_calls == 2 and pred.shape == (3, ev.n_elements)
@@ -267,3 +272,56 @@ def test_cli_calibrate_paper_table5(tmp_path, capsys, monkeypatch):
     assert penrisk.cli.main(["calibrate", "paper-table5", "--export-prior",
                              str(tmp_path / "x.toml")]) == 2
     assert "--prior-soil" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- step control
+
+def test_evaluator_under_step_control_is_compare_and_meets_the_tolerances(noisy):
+    """Under step control the evaluator's point predictions are compare's (to the bit), and
+    both are within the tolerances of the same tests on a fixed 1e-6 s step (an independent
+    integration); a trace buffer that starts too small grows instead of cutting a trace."""
+    ds = read_drop_tests(noisy.path)
+    soils = soils_of_drop_tests(ds)
+    tol = dict(depth_tol_m=1e-5, peak_rel_tol=0.01)
+    ev = CampaignEvaluator(ds, penrisk.BASELINE, soils, max_trace_points=None,
+                           trace_average=False, t_max_s=2.0, **tol)
+    assert ev.adaptive and ev.trace_stride == 1
+    ev.trace_records = 16  # far too few: every traced test fills it at once
+    cd = np.array([[[s.Cd, s.Cms] for s in soils.values()]])
+    out, pred = ev.run(cd, np.zeros((1, 0)))
+    assert ev.trace_records > 16 and ev.n_calls > 1
+    ref = predict_drop_tests(ds, dt_s=1e-5, **tol)
+    assert ref.attrs["solver_depth_tol_m"] == 1e-5 and ref.attrs["dt_s"] == 0.0
+    fine = predict_drop_tests(ds, dt_s=1e-6)
+    _assert_same_predictions(ev, pred[0], ref, ds)
+    assert np.isfinite(pred[0]).all()
+    err = np.abs(ref["predicted_depth_m"].values - fine["predicted_depth_m"].values)
+    assert err.max() < 1e-5, err.max()
+    for q in ("payload_peak_g", "nose_peak_g"):
+        rel = np.abs(ref[f"predicted_{q}"].values / fine[f"predicted_{q}"].values - 1.0)
+        assert rel.max() < 0.01, (q, rel.max())
+
+
+def test_calibration_under_step_control_agrees_with_the_fixed_step(noisy, noisy_fit):
+    """The fit under step control lands within the fitted uncertainty of the fixed-step
+    fit.  Not closer: the steps it chooses move with the parameters in small jumps, which
+    the finite-difference Jacobian takes for signal (measured on this campaign: shifts of
+    up to 0.9 standard errors, and 2-3 times the evaluations), which is why calibration
+    keeps the fixed step by default (docs/model/numerics.md)."""
+    res = calibrate(noisy.path, cv=None, depth_tol_m=1e-5)
+    assert res.dt_s["depth_tol_m"] == 1e-5 and "step control" in res.dt_s["rule"]
+    for name in noisy.truth:
+        shift = abs(res.value(name) - noisy_fit.value(name)) / noisy_fit.stderr(name)
+        assert shift < 1.0, (name, res.value(name), noisy_fit.value(name))
+    assert res.score == pytest.approx(noisy_fit.score, rel=0.02)
+
+
+def test_cli_tolerance_flags(capsys, monkeypatch):
+    monkeypatch.setattr(penrisk.cli, "COMMANDS", {**CLI, "compare": "penrisk.cli.compare"})
+    for cmd in ("calibrate", "diagnose", "compare"):
+        assert penrisk.cli.main([cmd, "paper-table5", "--depth-tol", "-1"]) == 2
+        assert "--depth-tol -1.0: the depth accuracy must be a positive" in capsys.readouterr().err
+        assert penrisk.cli.main([cmd, "paper-table5", "--peak-tol", "1.5"]) == 2
+        assert "--peak-tol 1.5: the peak accuracy is a fraction" in capsys.readouterr().err
+    assert penrisk.cli.main(["compare", "paper-table5", "--depth-tol", "1e-5"]) == 0
+    assert "T12" in capsys.readouterr().out

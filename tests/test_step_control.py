@@ -81,10 +81,17 @@ def _fixed(rows, dt):
     return r
 
 
-def _assert_met(rows, depth_tol, peak_tol, model=penrisk.BASELINE, what=""):
+def _assert_met(rows, depth_tol, peak_tol, model=penrisk.BASELINE, what="", timeouts=False):
+    """``timeouts``: impacts that time out on the fine step too (a payload still moving
+    at t_max) must time out under step control as well, and are not compared."""
     got, _ = penrisk.run_rows(_controlled(rows, depth_tol, peak_tol), model=model)
     ref, _ = penrisk.run_rows(_fixed(rows, 1e-6), model=model)
     assert not got["tolerance_missed"].any(), what
+    if timeouts:
+        np.testing.assert_array_equal(got["timed_out"], ref["timed_out"], err_msg=what)
+        keep = ~ref["timed_out"]
+        got = {k: v[keep] for k, v in got.items()}
+        ref = {k: v[keep] for k, v in ref.items()}
     assert not (got["diverged"] | got["timed_out"]).any(), what
     depth_err = np.abs(got["depth_m"] - ref["depth_m"])
     assert depth_err.max() <= depth_tol, (what, depth_err.max())
@@ -117,6 +124,27 @@ def test_the_cases_reach_the_branches_they_are_named_for():
     assert c.min() < -GUARDED.limiter.guard_m  # the payload lifted past the guard
     d = CASES["mml rock hits"][2]["rock_diameter_m"]
     assert (d >= MML.diameter_m).any() and (d < MML.diameter_m).any()
+
+
+N_CAMPAIGN = 3000 if FULL else 300
+
+
+@pytest.mark.parametrize("depth_tol", [1e-4, 1e-5])
+def test_tolerances_are_met_over_the_mars_campaign_samples(depth_tol):
+    """The shipped Mars campaign's own samples (four terrains, three soil classes, rock
+    hits, bottomed limiters, payloads rattling between the hard stop and the guard, probes
+    buried in soft drift), at its tolerances and at the default ones.  Sized to show the
+    hard cases: 3000 samples held the errors to 0.6 and 0.8 of the depth tolerance; at the
+    first LOCAL_TOL_FRACTION (0.1), 3 and 7 of them missed it by up to 10 %."""
+    from penrisk.campaign.config import load_campaign
+    from penrisk.campaign.engine import sample_rows
+
+    cfg = load_campaign(penrisk.campaign.shipped_campaign_path("mml_mars_reference"))
+    rows, sampled, _ = sample_rows(cfg, 0, N_CAMPAIGN)
+    assert sampled["rock_hit"].any()
+    got, ref = _assert_met(rows, depth_tol, 0.01, what=f"mml_mars_reference at {depth_tol}",
+                           timeouts=True)
+    assert got["bottomed"].mean() > 0.1  # the hard cases are in the sample
 
 
 EFFECTS = (list(penrisk.effects.LIBRARY) if FULL else ["nose_ogive", "depth_hardening"])

@@ -774,7 +774,10 @@ def _campaign_1e6(extrapolate, tiny, say):
         t_1e6 = times[sizes[0]]
     else:
         (n1, n2) = sizes
-        per = (times[n2] - times[n1]) / (n2 - n1)
+        # Start-up noise (imports, the kernel from the disk cache: +-0.5 s on a busy
+        # machine) can exceed the samples' own cost at the tiny sizes of the tests; a
+        # negative slope is noise, not a campaign that gets cheaper with more samples.
+        per = max((times[n2] - times[n1]) / (n2 - n1), 0.0)
         t_1e6 = times[n2] + per * (1_000_000 - n2)
     say(f"campaign {CAMPAIGN} at 10^6 samples: {t_1e6:.1f} s"
         + (f" (extrapolated from {', '.join(f'{n}: {t:.1f} s' for n, t in times.items())})"

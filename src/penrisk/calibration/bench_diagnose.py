@@ -1,7 +1,7 @@
 """Benchmark: ``diagnose`` on a 20-test synthetic campaign with traces, leave-one-out.
 
     PYTHONPATH=src python -m penrisk.calibration.bench_diagnose [--tests 20] [--cv loo]
-        [--effect depth_hardening] [--theta 0.5] [--threads N]
+        [--effect depth_hardening] [--theta 0.5] [--depth-tol M [--peak-tol R]]
 
 Writes the campaign to a temporary directory (hidden ``depth_hardening`` with h = 0.5 m by
 default, the default noise of :func:`~penrisk.calibration.synthetic.synthetic_campaign`,
@@ -24,6 +24,11 @@ def main(argv=None) -> int:
     p.add_argument("--cv", default="loo")
     p.add_argument("--effect", default="depth_hardening")
     p.add_argument("--theta", type=float, nargs="*", default=[0.5])
+    p.add_argument("--depth-tol", type=float, default=None, metavar="M",
+                   help="calibrate under step control to this depth accuracy [m] "
+                        "(default: the fixed per-test step)")
+    p.add_argument("--peak-tol", type=float, default=None, metavar="R",
+                   help="with step control: the relative peak accuracy (default 0.01)")
     p.add_argument("--no-warmup", action="store_true",
                    help="time the first run (compiling the variants not yet cached)")
     args = p.parse_args(argv)
@@ -32,6 +37,7 @@ def main(argv=None) -> int:
     from penrisk.calibration import diagnose, synthetic_campaign
 
     cv = args.cv if args.cv == "loo" else int(args.cv)
+    steps = {"depth_tol_m": args.depth_tol, "peak_rel_tol": args.peak_tol}
     effect = None if args.effect in ("", "none") else args.effect
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -41,14 +47,15 @@ def main(argv=None) -> int:
         t_gen = time.perf_counter() - t0
         if not args.no_warmup:
             t0 = time.perf_counter()
-            diagnose(camp.path, cv=2, library=True)
+            diagnose(camp.path, cv=2, library=True, **steps)
             t_warm = time.perf_counter() - t0
         lines = []
         t0 = time.perf_counter()
-        d = diagnose(camp.path, cv=cv, progress=lines.append)
+        d = diagnose(camp.path, cv=cv, progress=lines.append, **steps)
         wall = time.perf_counter() - t0
     print(f"diagnose on {args.tests} synthetic tests with traces (hidden {effect} "
-          f"{args.theta if effect else ''}), cv {d.cv}, {numba.get_num_threads()} numba threads")
+          f"{args.theta if effect else ''}), cv {d.cv}, {numba.get_num_threads()} numba threads, "
+          f"{d.baseline.dt_s['rule']}")
     print(f"  campaign generated in {t_gen:.1f} s"
           + ("" if args.no_warmup else f"; warm-up run (compiles, cv 2) {t_warm:.1f} s"))
     for line in lines:

@@ -530,7 +530,8 @@ def diagnose(ds, extra_effects: Sequence[str | Effect] = (), cv="loo", dt_s: flo
     start : start values of the base calibration (``{param: value}``)
     base_result : the base model already calibrated (as forward selection has it)
     progress : called with a line of text as each calibration finishes
-    calibrate_kw : passed on to every :func:`calibrate` (``trace_weight``, ...)
+    calibrate_kw : passed on to every :func:`calibrate` (``trace_weight``, the step
+        control's ``depth_tol_m`` and ``peak_rel_tol``, ...)
     """
     if forward:
         from penrisk.calibration.forward import forward_selection

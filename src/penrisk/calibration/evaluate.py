@@ -63,8 +63,8 @@ import xarray as xr
 
 from penrisk.compare import FROM_KERNEL, QUANTITIES, SERIES_QUANTITIES, TRACE_CHANNEL
 from penrisk.core.layout import (
-    CD, CMS, DT, G0, GRAV, N_INPUTS, N_OUTPUTS, N_TRACE, O_DIVERGED, O_T_STOP, O_TIMED_OUT,
-    OUTPUTS, TRACE,
+    CD, CMS, DEPTH_TOL, DT, G0, GRAV, N_INPUTS, N_OUTPUTS, N_TRACE, O_DIVERGED, O_T_STOP,
+    O_TIMED_OUT, OUTPUTS, PEAK_TOL, TRACE,
 )
 from penrisk.core.stability import SAFETY, max_stable_dt
 from penrisk.errors import InputError
@@ -90,11 +90,32 @@ TRACE_WEIGHT = 5.0
 MAX_TRACE_POINTS = 200
 """At most this many samples of each trace signal enter the residual vector."""
 PENALTY = 30.0
+MAX_TRACE_RECORDS = 2**18
+"""Under step control a trace's record buffer doubles until it covers the measured span, up
+to this many records (25 MB a trace): a measured impact takes 10^3-10^4 steps; a trial
+that needs more within the span is far from the data, and its trace holds its last record
+from where the buffer ends."""
 """Normalised residual given to a value the model could not predict (diverged run)."""
 
 _KERNEL_COLUMN = {q: (OUTPUTS.index(k), scale) for q, (k, scale) in FROM_KERNEL.items()}
 _TRACE_INDEX = {s: [name for name, _, _ in TRACE].index(TRACE_CHANNEL[s])
                 for s in SERIES_SIGNALS}
+
+
+def step_control(dt_s: float | None, depth_tol_m: float | None,
+                 peak_rel_tol: float | None) -> tuple[float | None, float | None]:
+    """The tolerances a calibration runs at, ``(depth_tol_m, peak_rel_tol)``, or
+    ``(None, None)`` for a fixed step (the default: see :func:`calibrate`).
+
+    Either tolerance asks for step control (the other then takes its default), and
+    ``dt_s`` is then the first step, as in :class:`~penrisk.Solver`.  Bad values raise
+    :class:`~penrisk.parameters.ParameterError` naming them.
+    """
+    if depth_tol_m is None and peak_rel_tol is None:
+        return None, None
+    solver = Solver(dt_s=dt_s, depth_tol_m=depth_tol_m, peak_rel_tol=peak_rel_tol)
+    solver.validate("calibration")
+    return solver.depth_tol, solver.peak_tol
 
 
 def calibration_dt(rows: np.ndarray, dt_s: float | None = None,
@@ -242,7 +263,8 @@ class CampaignEvaluator:
     def __init__(self, ds: xr.Dataset, model, soils: Mapping[str, Soil], *,
                  dt_s: float | None = None, trace_weight: float = TRACE_WEIGHT,
                  max_trace_points: int | None = MAX_TRACE_POINTS, t_max_s: float | None = None,
-                 trace_average: bool = True):
+                 trace_average: bool = True, depth_tol_m: float | None = None,
+                 peak_rel_tol: float | None = None):
         self.ds = ds
         self.model = model
         self.t_max_s = 2.0 if t_max_s is None else float(t_max_s)
@@ -255,7 +277,15 @@ class CampaignEvaluator:
         self.base_rows = np.stack([impact_row(i, model) for i in impacts])
         self.base_rows[:, DT] = calibration_dt(self.base_rows, dt_s,
                                                model.stability_terms(self.base_rows))
-        if dt_s is not None:  # a step the user chose must be stable at the start values
+        self.depth_tol_m, self.peak_rel_tol = step_control(dt_s, depth_tol_m, peak_rel_tol)
+        self.adaptive = self.depth_tol_m is not None
+        if self.adaptive:
+            # Under step control the step column is only the first step's size: dt_s, or
+            # the Solver's own first step (so that compare's runs are the same runs).
+            self.base_rows[:, DT] = Solver(dt_s=dt_s, depth_tol_m=self.depth_tol_m).step_s
+            self.base_rows[:, DEPTH_TOL] = self.depth_tol_m
+            self.base_rows[:, PEAK_TOL] = self.peak_rel_tol
+        if dt_s is not None and not self.adaptive:  # a chosen step must be stable at the start
             from penrisk.core.stability import check_step
             check_step(self.base_rows, self.test_ids, model.stability_terms(self.base_rows))
         self.n_theta = len(model.param_names)
@@ -369,7 +399,13 @@ class CampaignEvaluator:
         # trace recording: at least four records per sample interval and 1000 over the
         # measured span, none beyond what was measured; point interpolation (compare's
         # convention) records every step
-        if self.trace_tests:
+        self.trace_span = span
+        if self.trace_tests and self.adaptive:
+            # Every step is recorded (the steps are not known before a run, and are as long
+            # as accuracy allows); the buffer starts at 2000 records and grows when a run
+            # fills it before the measured span ends (:meth:`run`).
+            self.trace_stride, self.trace_records = 1, 2000
+        elif self.trace_tests:
             dts = self.base_rows[self.trace_tests, DT]
             target = min(0.25 * min(windows), span / 1000.0) if span > 0 else float(dts.min())
             stride = max(1, int(math.floor(target / float(dts.max()) + 1e-9)))
@@ -403,8 +439,9 @@ class CampaignEvaluator:
         # A trial may stiffen a term (a large Cd): never step beyond the stable step, but
         # never below a quarter of the campaign's own step either (a trial that needs that
         # is far from the data: it may diverge, and is then penalised).
-        stable = SAFETY * max_stable_dt(rows, self.model.stability_terms(rows))
-        rows[:, DT] = np.minimum(rows[:, DT], np.maximum(stable, 0.25 * rows[:, DT]))
+        if not self.adaptive:  # the step control keeps its own steps stable
+            stable = SAFETY * max_stable_dt(rows, self.model.stability_terms(rows))
+            rows[:, DT] = np.minimum(rows[:, DT], np.maximum(stable, 0.25 * rows[:, DT]))
         return rows
 
     def run(self, cd_cms, theta, traces: bool = True):
@@ -440,11 +477,20 @@ class CampaignEvaluator:
                 self._buffers.pop(next(iter(self._buffers)))
         slot, rec_buf, trace_len = self._buffers[m]
         out = np.empty((len(rows), N_OUTPUTS))
-        trace_len[:] = 0
-        self.model.kernel.run_batch(rows, self.t_max_s, slot, rec_buf, self.trace_stride, out,
-                                    trace_len)
-        self.n_calls += 1
-        self.n_rows_run += len(rows)
+        while True:
+            trace_len[:] = 0
+            self.model.kernel.run_batch(rows, self.t_max_s, slot, rec_buf, self.trace_stride,
+                                        out, trace_len)
+            self.n_calls += 1
+            self.n_rows_run += len(rows)
+            if (not self.adaptive or self.trace_records >= MAX_TRACE_RECORDS
+                    or not self._trace_cut(rec_buf, trace_len, out[slot >= 0])):
+                break
+            # A trace filled its buffer before the measured span ended: twice the records.
+            self.trace_records *= 2
+            self._buffers.clear()
+            rec_buf = np.empty((m * nt, self.trace_records, N_TRACE))
+            self._buffers[m] = (slot, rec_buf, trace_len)
         at_rest = np.zeros(m * nt, dtype=bool)
         if nt and self.trace_average:
             at_rest = settle_records(rec_buf, trace_len, out[slot >= 0], self.trace_records)
@@ -474,6 +520,16 @@ class CampaignEvaluator:
             pred[bad[:, self.elements.test]] = np.nan
         self.last_taper = taper
         return out, pred
+
+    def _trace_cut(self, rec_buf, trace_len, outputs) -> bool:
+        """Whether a trace filled its buffer before both the measured span and its run
+        ended (then part of the span has no prediction)."""
+        full = trace_len >= self.trace_records
+        if not full.any():
+            return False
+        last_t = rec_buf[np.flatnonzero(full), self.trace_records - 1, 0]
+        ends = np.minimum(outputs[full, O_T_STOP], self.trace_span)
+        return bool(np.any(last_t < ends - 1e-12))
 
     def _summary(self, out):
         summary = np.empty((out.shape[0], self.n_tests, len(QUANTITIES)))
@@ -555,4 +611,4 @@ def check_measured(ds: xr.Dataset) -> None:
 
 __all__ = ["CampaignEvaluator", "DEFAULT_SIGMA", "DT_CAP_S", "MAX_TRACE_POINTS", "PENALTY",
            "TRACE_WEIGHT", "check_measured", "calibration_dt", "flags", "interval_average",
-           "soils_of_drop_tests", "trace_noise"]
+           "soils_of_drop_tests", "step_control", "trace_noise"]

@@ -649,7 +649,8 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
               dt_s: float | None = None, prior_sigma_log: float = PRIOR_SIGMA_LOG, *,
               trace_weight: float = TRACE_WEIGHT, max_trace_points: int | None = MAX_TRACE_POINTS,
               start: Mapping[str, float] | None = None, max_nfev: int = 100,
-              cv_max_nfev: int = 30) -> CalibrationResult:
+              cv_max_nfev: int = 30, depth_tol_m: float | None = None,
+              peak_rel_tol: float | None = None) -> CalibrationResult:
     """Fit ``Cd`` and ``Cms`` per soil and every effect parameter to a campaign.
 
     Parameters
@@ -668,6 +669,14 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
     start : start values ``{param name: value}`` for the optimiser only (the priors stay
         centred on the campaign's values and the effects' initial values)
     max_nfev, cv_max_nfev : iteration limits of the full fit and of each refit
+    depth_tol_m, peak_rel_tol : float, optional
+        integrate every trial under step control to these tolerances (as
+        :class:`~penrisk.Solver`; either one asks for it, ``dt_s`` is then the first step)
+        instead of on a fixed step.  The default stays the fixed step: its outputs move
+        smoothly with the parameters, which the finite-difference Jacobians rely on,
+        while a controlled run's steps change in jumps as a parameter moves (a kink of
+        the depth of the order of the tolerance); see ``docs/model/numerics.md`` for what
+        it does to ``python -m penrisk.calibration.bench_diagnose``.
 
     Returns
     -------
@@ -693,7 +702,8 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
     row_soils = {n: dataclasses.replace(campaign[n], Cd=starts[n][0], Cms=starts[n][1])
                  for n in soil_names}
     ev = CampaignEvaluator(ds, model, row_soils, dt_s=dt_s, trace_weight=trace_weight,
-                           max_trace_points=max_trace_points)
+                           max_trace_points=max_trace_points, depth_tol_m=depth_tol_m,
+                           peak_rel_tol=peak_rel_tol)
     if ev.n_elements == 0:
         raise CalibrationError(f"campaign {ds.attrs.get('campaign_path', '?')}: no measured "
                                f"value can be compared with the model (a series needs at "
@@ -770,7 +780,8 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
     # RMSEs over every measured sample (not only those the fit used)
     if max_trace_points is not None and ev.trace_tests:
         ev_full = CampaignEvaluator(ds, model, row_soils, dt_s=dt_s, trace_weight=trace_weight,
-                                    max_trace_points=None)
+                                    max_trace_points=None, depth_tol_m=depth_tol_m,
+                                    peak_rel_tol=peak_rel_tol)
     else:
         ev_full = ev
     both_cd, both_th = prob.physical(np.vstack([x_prior, x]))
@@ -806,8 +817,12 @@ def calibrate(ds, model=BASELINE, soils: Mapping[str, Soil] | None = None, cv="l
         rmse_cv=rmse_cv, score=score, score_initial=score_init, score_cv=score_cv,
         cv=cv_name, tests=tests, loss=loss, loss_cv=loss_cv, weight=weight,
         identifiability=ident, priors={s_.name: s_.prior_json() for s_ in specs},
-        dt_s={"min": float(dts.min()), "max": float(dts.max()), "rule":
-              "given" if dt_s is not None else "min(5e-5, SAFETY * max_stable_dt) per test"},
+        dt_s=({"min": float(dts.min()), "max": float(dts.max()), "rule":
+               "given" if dt_s is not None else "min(5e-5, SAFETY * max_stable_dt) per test"}
+              if not ev.adaptive else
+              {"rule": f"step control: depth to {ev.depth_tol_m:g} m, peaks to "
+                       f"{100 * ev.peak_rel_tol:g} %", "depth_tol_m": ev.depth_tol_m,
+               "peak_rel_tol": ev.peak_rel_tol, "first_step_s": float(dts.min())}),
         n_trials=prob.n_trials, runtime_s=time.perf_counter() - t0,
         optimizer={"status": int(sol.status), "message": str(sol.message),
                    "nfev": int(sol.nfev), "njev": int(sol.njev or 0),

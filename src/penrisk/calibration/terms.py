@@ -353,7 +353,8 @@ class _TermsProblem:
         self.ev = CampaignEvaluator(ev0.ds, self.model, baseline.soils, dt_s=ev0.dt_s,
                                     trace_weight=ev0.trace_weight,
                                     max_trace_points=ev0.max_trace_points,
-                                    trace_average=ev0.trace_average, t_max_s=ev0.t_max_s)
+                                    trace_average=ev0.trace_average, t_max_s=ev0.t_max_s,
+                                    depth_tol_m=ev0.depth_tol_m, peak_rel_tol=ev0.peak_rel_tol)
         self.ev.base_rows[:, : ev0.base_rows.shape[1]] = ev0.base_rows
         self.refs = references(ev0, baseline.outputs)
         self.theta_base = np.asarray(baseline.theta, dtype=float)

@@ -89,6 +89,23 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
 
     ``u`` replaces the sampler's unit-cube rows (the sensitivity analysis brings its own).
     """
+    rows, out, big_rock = sample_rows(cfg, i0, i1, plan, u)
+    model = cfg.model
+    # Labels name the samples in a refused fixed step's message; under step control
+    # nothing is refused, and 10^6 of them took 0.8 s to format.
+    labels = None if cfg.solver.adaptive else [f"sample {i}" for i in out["sample"]]
+    res, _ = run_rows(rows, model=model, t_max_s=cfg.solver.t_max_s, parallel=parallel,
+                      labels=labels)
+    for k in RESULT_VARIABLES:
+        out[k] = res[k]
+    _judge(cfg, out, big_rock)
+    return out
+
+
+def sample_rows(cfg: CampaignConfig, i0: int, i1: int, plan: Plan | None = None,
+                u: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """The kernel rows of samples ``i0..i1-1``, the sampled variables by name, and whether
+    each sample's rock is at least the probe's diameter (what :func:`compute_chunk` runs)."""
     plan = plan or Plan(cfg)
     n = i1 - i0
     idx = np.arange(i0, i1, dtype=np.int64)
@@ -186,7 +203,7 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
     out["rock_hit"] = rock_d > 0
     out["rock_abundance"] = np.array([cfg.terrains[t].rock_abundance for t in plan.terrain_names])[terrain]
 
-    # ---- the kernel, once for the whole chunk
+    # ---- the kernel rows (compute_chunk runs them once for the whole chunk)
     rows = rows_from_table({**{k: table[k] for k in INPUTS}, **effect_cols}, model=model)
     if not cfg.solver.adaptive:
         # On a fixed step, a sampled soil can be stiff enough that the configured step
@@ -197,17 +214,9 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
         # do: the control keeps each step stable and accurate.
         extra = model.stability_terms(rows)
         rows[:, DT] = np.minimum(rows[:, DT], SAFETY * max_stable_dt(rows, extra))
-    # Labels name the samples in a refused fixed step's message; under step control
-    # nothing is refused, and 10^6 of them took 0.8 s to format.
-    labels = None if cfg.solver.adaptive else [f"sample {i}" for i in idx]
-    res, _ = run_rows(rows, model=model, t_max_s=cfg.solver.t_max_s, parallel=parallel,
-                      labels=labels)
     for k, col in effect_cols.items():
         out[k] = col
-    for k in RESULT_VARIABLES:
-        out[k] = res[k]
-    _judge(cfg, out, rock_d >= table["diameter_m"])
-    return out
+    return rows, out, rock_d >= table["diameter_m"]
 
 
 def _judge(cfg: CampaignConfig, out: dict, big_rock: np.ndarray) -> None:

@@ -558,10 +558,13 @@ def _assemble(cfg: CampaignConfig, part: Path, out_path: Path) -> None:
                         # Flags, classes and counts shrink 5-100x under gzip; the sampled
                         # and simulated floats only to 0.83 of their size, for most of the
                         # writing time (25 ms per 10^5 values): they are stored as they are.
+                        # Every chunk carries a Fletcher-32 checksum, so that damaged bytes
+                        # are an error on reading, never numbers (gzip alone caught that
+                        # only for what it compressed).
                         packed = ({"compression": "gzip", "compression_opts": 1,
                                    "shuffle": True} if np.dtype(dtype).kind in "biu" else {})
                         v = f.create_variable(name, ("sample",), dtype, chunks=(chunk,),
-                                              **packed)
+                                              fletcher32=True, **packed)
                         for k, val in attrs.get(name, {"units": "1", "long_name": name}).items():
                             v.attrs[k] = val
                         variables[name] = v

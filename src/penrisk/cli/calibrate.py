@@ -70,6 +70,31 @@ def add_common(p):
     p.add_argument("--dt", type=float, default=None, metavar="S",
                    help="one RK23 step for every test [s] (default: per test, "
                         "min(5e-5, half the stable step))")
+    add_tolerances(p, "every trial")
+
+
+def add_tolerances(p, what):
+    p.add_argument("--depth-tol", type=float, default=None, metavar="M",
+                   help=f"integrate {what} under step control, to this depth accuracy [m] "
+                        "(default: a fixed step; docs/model/numerics.md)")
+    p.add_argument("--peak-tol", type=float, default=None, metavar="R",
+                   help="with step control: the relative accuracy of the peak decelerations "
+                        "(default 0.01; alone, it asks for step control too)")
+
+
+def step_options(args) -> dict:
+    """``{dt_s, depth_tol_m, peak_rel_tol}`` from ``--dt``, ``--depth-tol``, ``--peak-tol``,
+    each checked (CLIError naming the flag)."""
+    from penrisk.cli import CLIError
+    if args.dt is not None and not args.dt > 0:
+        raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
+    if args.depth_tol is not None and not args.depth_tol > 0:
+        raise CLIError(f"--depth-tol {args.depth_tol!r}: the depth accuracy must be a "
+                       "positive number of metres (1e-5, say)")
+    if args.peak_tol is not None and not 0 < args.peak_tol < 1:
+        raise CLIError(f"--peak-tol {args.peak_tol!r}: the peak accuracy is a fraction "
+                       "between 0 and 1 (0.01 is 1 %)")
+    return {"dt_s": args.dt, "depth_tol_m": args.depth_tol, "peak_rel_tol": args.peak_tol}
 
 
 def parse_cv(text):
@@ -97,8 +122,7 @@ def run(args) -> int:
     from penrisk.io.files import write_json
     from penrisk.measurements import read_drop_tests
 
-    if args.dt is not None and not args.dt > 0:
-        raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
+    steps = step_options(args)
     cv = parse_cv(args.cv)
     path = resolve_drop_tests(args.campaign)
     check_outputs(args.export_soils, args.export_prior, args.export_model,
@@ -120,7 +144,7 @@ def run(args) -> int:
             from penrisk._util import did_you_mean
             raise CLIError(f"--prior-soil {args.prior_soil!r} is not a soil of the campaign"
                            f"{did_you_mean(args.prior_soil, soils)}; its soils: {', '.join(soils)}")
-    result = calibrate(ds, model, cv=cv, dt_s=args.dt, start=start)
+    result = calibrate(ds, model, cv=cv, start=start, **steps)
     print(result.table())
     written = []
     if args.json:

@@ -31,8 +31,10 @@ def configure(p):
     p.add_argument("--plot", metavar="FILE.png", help="draw measured against predicted (PNG)")
     from penrisk.cli.model_options import add_model_arguments
     add_model_arguments(p)
-    p.add_argument("--dt", type=float, default=1e-5, metavar="S",
-                   help="RK23 step [s] (default 1e-5)")
+    p.add_argument("--dt", type=float, default=None, metavar="S",
+                   help="RK23 step [s] (default 1e-5; with a tolerance, the first step)")
+    from penrisk.cli.calibrate import add_tolerances
+    add_tolerances(p, "every test")
 
 
 def resolve_drop_tests(text: str):
@@ -62,8 +64,9 @@ def run(args) -> int:
     from penrisk.plotting.compare import plot_compare
     from penrisk.measurements import read_drop_tests, soils_of_drop_tests
 
-    if not args.dt > 0:
-        raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
+    from penrisk.cli.calibrate import step_options
+    steps = step_options(args)
+    steps["dt_s"] = 1e-5 if steps["dt_s"] is None else steps["dt_s"]
     path = resolve_drop_tests(args.campaign)
     check_outputs(json=args.json, plot=args.plot)
     model, model_file = model_from_args(args)
@@ -75,7 +78,7 @@ def run(args) -> int:
         fitted = [n for n in own if n in model_file.soils]
         print(f"soils with Cd, Cms from {model_file.path}: {', '.join(fitted) or '(none)'}; "
               f"from the campaign: {', '.join(n for n in own if n not in fitted) or '(none)'}")
-    result = compare_drop_tests(ds, soils=soils, model=model, dt_s=args.dt)
+    result = compare_drop_tests(ds, soils=soils, model=model, **steps)
     print(result.table())
     if args.json:
         write_json(result, args.json)

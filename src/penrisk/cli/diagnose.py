@@ -53,15 +53,14 @@ def run(args) -> int:
     from penrisk.calibration import diagnose, plot_diagnosis
     from penrisk.cli import CLIError
     from penrisk.cli import check_outputs
-    from penrisk.cli.calibrate import parse_cv
+    from penrisk.cli.calibrate import parse_cv, step_options
     from penrisk.cli.model_options import model_from_args
     from penrisk.effects.user import load_effects_file
     from penrisk.cli.compare import resolve_drop_tests
     from penrisk.io.files import write_json
     from penrisk.measurements import read_drop_tests
 
-    if args.dt is not None and not args.dt > 0:
-        raise CLIError(f"--dt {args.dt!r}: the step must be a positive number of seconds")
+    steps = step_options(args)
     cv = parse_cv(args.cv)
     if cv is None:
         raise CLIError("--cv none: diagnose ranks candidates by their cross-validated score; "
@@ -91,8 +90,8 @@ def run(args) -> int:
     if args.forward and args.plot:
         from pathlib import Path
         check_outputs(plot=str(Path(args.plot).with_name(Path(args.plot).stem + "_final.png")))
-    result = diagnose(ds, extra_effects=extra, cv=cv, dt_s=args.dt, library=library,
-                      progress=progress, base=base, forward=args.forward, start=start)
+    result = diagnose(ds, extra_effects=extra, cv=cv, library=library, progress=progress,
+                      base=base, forward=args.forward, start=start, **steps)
     print(result.table())
     if args.json:
         write_json(result.to_json_dict(), args.json)

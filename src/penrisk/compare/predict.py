@@ -42,7 +42,9 @@ assert set(QUANTITIES) == set(MEASURED)
 
 def predict_drop_tests(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None, model=None,
                      theta: Sequence[float] | None = None, dt_s: float = 1e-5,
-                     trace: bool = True, t_max_s: float = 2.0) -> xr.Dataset:
+                     trace: bool = True, t_max_s: float = 2.0, *,
+                     depth_tol_m: float | None = None,
+                     peak_rel_tol: float | None = None) -> xr.Dataset:
     """Predict every test of a campaign in one kernel call.
 
     Parameters
@@ -57,7 +59,7 @@ def predict_drop_tests(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None, 
         The model's effect parameters, in ``model.param_names`` order; default the
         model's own values (``model.theta``).  The same for every test.
     dt_s : float
-        RK23 step [s].
+        RK23 step [s]; with a tolerance, the first step of the step control.
     trace : bool
         Record the time series of the tests that have a measured series, and interpolate
         them onto the measured times.  Each traced test holds its full record in memory
@@ -65,6 +67,9 @@ def predict_drop_tests(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None, 
         the defaults).
     t_max_s : float
         Give-up time [s] of every impact (flag ``timed_out``).
+    depth_tol_m, peak_rel_tol : float, optional
+        Integrate under step control to these tolerances (as :class:`~penrisk.Solver`;
+        either one asks for it) instead of on the fixed step ``dt_s``.
 
     Returns
     -------
@@ -81,7 +86,9 @@ def predict_drop_tests(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None, 
     from penrisk.simulate import impact_row, run_rows
 
     model = BASELINE if model is None else model
-    solver = Solver(dt_s=dt_s, t_max_s=t_max_s)
+    solver = Solver(dt_s=dt_s, t_max_s=t_max_s, depth_tol_m=depth_tol_m,
+                    peak_rel_tol=peak_rel_tol)
+    solver.validate("compare")
     impacts = drop_test_impacts(ds, soils, solver)
     ids = [str(t) for t in ds["test_id"].values]
     rows = np.stack([impact_row(i, model, theta) for i in impacts])
@@ -125,7 +132,9 @@ def predict_drop_tests(ds: xr.Dataset, soils: Mapping[str, Soil] | None = None, 
                                   dict(ds["test_id"].attrs))},
         attrs={"model": model.name,
                "theta": [float(x) for x in (model.theta if theta is None else theta)],
-               "dt_s": float(dt_s), "t_max_s": float(t_max_s),
+               "dt_s": 0.0 if solver.adaptive else float(dt_s), "t_max_s": float(t_max_s),
+               "solver": solver.describe(), "solver_depth_tol_m": solver.depth_tol,
+               "solver_peak_rel_tol": solver.peak_tol,
                "campaign_name": ds.attrs.get("campaign_name", "")})
     return out.set_xindex("test_id")
 

@@ -262,14 +262,15 @@ def _num(x):
 
 def compare_drop_tests(path_or_ds, soils: Mapping[str, Soil] | None = None, model=None,
                      theta: Sequence[float] | None = None, dt_s: float = 1e-5,
-                     t_max_s: float = 2.0) -> CompareResult:
+                     t_max_s: float = 2.0, *, depth_tol_m: float | None = None,
+                     peak_rel_tol: float | None = None) -> CompareResult:
     """Predict every test of a campaign and compare with what was measured.
 
     Parameters
     ----------
     path_or_ds : str, path-like or xarray.Dataset
         A campaign directory, or a dataset from :func:`~penrisk.measurements.read_drop_tests`.
-    soils, model, theta, dt_s, t_max_s
+    soils, model, theta, dt_s, t_max_s, depth_tol_m, peak_rel_tol
         As :func:`predict_drop_tests`.
 
     Returns
@@ -281,7 +282,8 @@ def compare_drop_tests(path_or_ds, soils: Mapping[str, Soil] | None = None, mode
 
     model = BASELINE if model is None else model
     ds = path_or_ds if isinstance(path_or_ds, xr.Dataset) else read_drop_tests(path_or_ds)
-    pred = predict_drop_tests(ds, soils, model, theta, dt_s=dt_s, t_max_s=t_max_s)
+    pred = predict_drop_tests(ds, soils, model, theta, dt_s=dt_s, t_max_s=t_max_s,
+                              depth_tol_m=depth_tol_m, peak_rel_tol=peak_rel_tol)
     out = ds.copy()
     for name, var in pred.data_vars.items():
         out[name] = (var.dims, var.values, dict(var.attrs))
