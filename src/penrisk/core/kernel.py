@@ -98,11 +98,11 @@ N_STATE = 54
 # Under step control a step's start (S_ZOLD ... S_CMOLD: state, accelerations, history) is
 # kept for the scalar pass, which looks for a peak inside a step that S_PEAKSTEP flags;
 # S_RISE_PL / S_RISE_NOSE: the signal was rising at the end of the last step.
-(C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_MTOT, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
+(C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
  C_RUNAWAY, C_VPRIM0, C_VPL0, C_ADAPT, C_INV_TOLZ, C_TAU, C_TOLP, C_TMAX, C_IPRIM,
- C_IPL, C_ITOT, C_CEL, C_INV_MRED, C_KW_LL, C_KW_STOP, C_INV_TOLP) = range(36)
-N_CONST = 36
+ C_IPL, C_ITOT, C_CEL, C_INV_MRED, C_KW_LL, C_KW_STOP, C_INV_TOLP) = range(35)
+N_CONST = 35
 # C_IPRIM, C_IPL, C_ITOT: the reciprocal masses [1/kg] (a division is the slowest vector
 # operation of a step: 8 cycles for 4 lanes; the step had 17 of them); C_CEL the limiter's
 # elastic range F_lim / k_LL [m]; C_INV_MRED one over the reduced mass of payload and
@@ -471,7 +471,6 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
     C[C_RIGID * W + j] = 1.0 if rigid else 0.0
     C[C_MPRIM * W + j] = m_prim
     C[C_MPL * W + j] = m_pl
-    C[C_MTOT * W + j] = m_tot
     C[C_DRAG * W + j] = drag_b
     C[C_FMS0 * W + j] = f_ms0
     C[C_KS * W + j] = k_s
@@ -857,18 +856,24 @@ def _advance_lane(S, C, R, j, adaptive):
     return event
 
 
+@jit(inline=lane_inline)
+def _pulse_scatter(S, pulse):
+    """Add each lane's pulse time of its last step to its histogram (a scattered write,
+    which LLVM leaves scalar: a loop of its own after the vectorised lane loop)."""
+    for j in range(LANES):
+        pulse[j, int(S[S_PBIN * LANES + j])] += S[S_PADD * LANES + j]
+
+
 @jit
 def _lanes_advance_fixed(S, C, R, pulse):
     """One fixed step of every lane; returns how many lanes flagged an event.
 
-    No branch in the first loop may differ between lanes (see the module doc); the second
-    adds each lane's pulse time to its histogram, a scattered write LLVM leaves scalar.
+    No branch in the lane loop may differ between lanes (see the module doc).
     """
     n_events = 0
     for j in range(LANES):
         n_events += 1 if _advance_lane(S, C, R, j, False) else 0
-    for j in range(LANES):
-        pulse[j, int(S[S_PBIN * LANES + j])] += S[S_PADD * LANES + j]
+    _pulse_scatter(S, pulse)
     return n_events
 
 
@@ -878,8 +883,7 @@ def _lanes_advance_adaptive(S, C, R, pulse):
     n_events = 0
     for j in range(LANES):
         n_events += 1 if _advance_lane(S, C, R, j, True) else 0
-    for j in range(LANES):
-        pulse[j, int(S[S_PBIN * LANES + j])] += S[S_PADD * LANES + j]
+    _pulse_scatter(S, pulse)
     return n_events
 
 
