@@ -8,6 +8,11 @@ as ``diverged``, so nothing relies on the exception.  ``cache=True``: compiled o
 loaded from disk.
 """
 
+import os
+import sys
+import tempfile
+from contextlib import contextmanager
+
 from numba import njit
 
 from penrisk.core import inliner
@@ -38,9 +43,105 @@ def lane_inline(expr, caller, callee):
     return caller.func_id.func_name.startswith(LANE_LOOP)
 
 
+VECTOR_WIDTH = 4
+"""Doubles per SIMD operation that LLVM's loop vectoriser is told to use while penrisk's
+functions compile: one AVX2 register (the lane loops advance ``LANES = 16`` impacts, four
+such vectors)."""
+
+_forcing = 0
+_NOT_VECTORISED = b"loop not vectorized"
+
+
+@contextmanager
+def forced_vector_width():
+    """Compile with LLVM's loop vectoriser at :data:`VECTOR_WIDTH`, whatever its cost model
+    says, and restore its own choice after.
+
+    The cost model is a table per CPU.  On AVX2 CPUs (Zen 3 measured, and LLVM's Haswell
+    table) it judged the lane loop under step control not worth vectorising, so that loop
+    ran scalar: 115 ns a tried step instead of 62 on the Mars workload, while on an
+    AVX-512 CPU the same source vectorised.  Forced, the lanes are vectors on every x86
+    CPU.  Legality is still LLVM's: a loop that cannot be vectorised stays scalar.  The
+    numbers do not change: without fast-math a vector lane computes what the scalar code
+    does, to the bit (``tests/test_kernel_physics.py``).
+
+    ``-force-vector-width`` is a global option of LLVM, so it is set under numba's
+    compiler lock, which every compile in the process takes, and only for penrisk's own
+    compiles (its default, 0, is LLVM's own choice).  (``-force-target-instruction-cost``
+    would leave the width to the cost model, but it cannot be unset: once given, even 0
+    is a cost, and every later loop of the process would stay scalar.)  A forced loop that
+    LLVM cannot vectorise makes it print a remark on the process's standard error, which
+    it does not let a caller turn off: while penrisk compiles, file descriptor 2 goes to a
+    temporary file, and everything in it but those remarks is written back after.
+    """
+    global _forcing
+    from llvmlite import binding as llvm
+    from numba.core.compiler_lock import global_compiler_lock
+
+    with global_compiler_lock:
+        outermost = _forcing == 0
+        if outermost:
+            captured = _capture_stderr()
+            llvm.set_option("penrisk", f"-force-vector-width={VECTOR_WIDTH}")
+        _forcing += 1
+        try:
+            yield
+        finally:
+            _forcing -= 1
+            if outermost:
+                llvm.set_option("penrisk", "-force-vector-width=0")
+                _release_stderr(captured)
+
+
+def _capture_stderr():
+    """Point file descriptor 2 at a temporary file; ``None`` where it cannot be."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):
+        return None
+    sink = tempfile.TemporaryFile()
+    os.dup2(sink.fileno(), 2)
+    return saved, sink
+
+
+def _release_stderr(captured) -> None:
+    """Restore file descriptor 2 and write back what went to it, but LLVM's remarks on
+    loops it did not vectorise."""
+    if captured is None:
+        return
+    saved, sink = captured
+    try:
+        sys.stderr.flush()
+    except (OSError, ValueError, AttributeError):
+        pass
+    os.dup2(saved, 2)
+    os.close(saved)
+    sink.seek(0)
+    kept = [line for line in sink.read().splitlines(keepends=True)
+            if not (line.startswith(b"remark: ") and _NOT_VECTORISED in line)]
+    sink.close()
+    if kept:
+        os.write(2, b"".join(kept))
+
+
+def _compiling_vectorised(dispatcher):
+    """``dispatcher`` with every compile of it (loading it from the disk cache too) under
+    :func:`forced_vector_width`; its callees compile inside that compile."""
+    compile_ = dispatcher.compile
+
+    def compile(sig):
+        with forced_vector_width():
+            return compile_(sig)
+
+    compile.__doc__ = compile_.__doc__
+    dispatcher.compile = compile
+    return dispatcher
+
+
 def jit(function=None, **overrides):
     """``numba.njit`` with penrisk's options; use as ``@jit`` or ``@jit(parallel=True)``."""
     options = {**OPTIONS, **overrides}
     if function is None:
-        return lambda f: njit(**options)(f)
-    return njit(**options)(function)
+        return lambda f: _compiling_vectorised(njit(**options)(f))
+    return _compiling_vectorised(njit(**options)(function))
