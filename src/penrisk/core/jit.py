@@ -55,15 +55,16 @@ _NOT_VECTORISED = b"loop not vectorized"
 @contextmanager
 def forced_vector_width():
     """Compile with LLVM's loop vectoriser at :data:`VECTOR_WIDTH`, whatever its cost model
-    says, and restore its own choice after.
+    says, and restore its own choice after (penrisk's lane loops compile so).
 
     The cost model is a table per CPU.  On AVX2 CPUs (Zen 3 measured, and LLVM's Haswell
     table) it judged the lane loop under step control not worth vectorising, so that loop
     ran scalar: 115 ns a tried step instead of 62 on the Mars workload, while on an
     AVX-512 CPU the same source vectorised.  Forced, the lanes are vectors on every x86
     CPU.  Legality is still LLVM's: a loop that cannot be vectorised stays scalar.  The
-    numbers do not change: without fast-math a vector lane computes what the scalar code
-    does, to the bit (``tests/test_kernel_physics.py``).
+    numbers do not change: a lane loop sums no floats (a forced width would let LLVM
+    reorder such a sum), and without fast-math a vector lane computes what the scalar code
+    does, to the bit (a 10^5-sample reference campaign: every result identical).
 
     ``-force-vector-width`` is a global option of LLVM, so it is set under numba's
     compiler lock, which every compile in the process takes, and only for penrisk's own
@@ -139,9 +140,23 @@ def _compiling_vectorised(dispatcher):
     return dispatcher
 
 
+def _dispatcher(function, options):
+    dispatcher = njit(**options)(function)
+    # Only the lane loops: a forced width also lets LLVM reorder a loop's floating-point
+    # sum (as clang's vectorize_width pragma does), which would change the last bits of
+    # every other reduction (the payload pulse's histogram sum, for one).  The lane loops
+    # sum no floats, and numba finalises each function's machine code in its own compile,
+    # so the forcing stays with them.
+    if function.__name__.startswith(LANE_LOOP):
+        _compiling_vectorised(dispatcher)
+    return dispatcher
+
+
 def jit(function=None, **overrides):
-    """``numba.njit`` with penrisk's options; use as ``@jit`` or ``@jit(parallel=True)``."""
+    """``numba.njit`` with penrisk's options; use as ``@jit`` or ``@jit(parallel=True)``.
+    The lane loops (named ``_lanes_advance...``) compile under
+    :func:`forced_vector_width`."""
     options = {**OPTIONS, **overrides}
     if function is None:
-        return lambda f: _compiling_vectorised(njit(**options)(f))
-    return _compiling_vectorised(njit(**options)(function))
+        return lambda f: _dispatcher(f, options)
+    return _dispatcher(function, options)
