@@ -54,9 +54,13 @@ from penrisk.core.forces import (FRICTION_BAND_MPS, PULSE_BINS, bearing_stiffnes
                                  drag_force, hermite_peak, limiter_force, pulse_add,
                                  pulse_top, pulse_width)
 from penrisk.core.jit import jit
-from penrisk.core.profile import (INTERFACE_WEIGHT_MAX, N_STRATUM_SLOTS, T_DB, T_G0, T_G1,
-                                  T_G2, T_IHF, T_KS, T_NKS, T_P0, T_P1, T_PN0, T_PN1, T_TOP,
-                                  T_X0, stratum_constants)
+from penrisk.core.profile import (INTERFACE_WEIGHT_MAX, L_CD, L_CMS, L_E, L_K0, L_MU,
+                                  L_NU, L_PHI, L_RHO, L_STRENGTH, L_THICK, LAYER_FIELDS,
+                                  N_STRATUM_SLOTS, T_DB, T_G0, T_G1, T_G2, T_IHF, T_KS, T_NKS,
+                                  T_P0, T_P1, T_PN0, T_PN1, T_TOP, T_X0, stratum_constants)
+
+N_LAYER_FIELDS = len(LAYER_FIELDS)
+"""Kernel profile columns per layer (:data:`penrisk.core.profile.LAYER_FIELDS`)."""
 
 LATERAL_BAND_MPS = 0.05
 """Lateral speed over which the side's static passive pressure is mobilised [m/s]
@@ -210,7 +214,7 @@ def fill_profile(params, prof, n_layers, phi_base):
     face after any rock) and its kernel profile columns ``prof`` (the base's strength,
     then :data:`penrisk.core.profile.LAYER_FIELDS` per layer, from the surface down);
     ``phi_base``: the base soil's friction angle [degree] per row."""
-    nf = 10  # len(LAYER_FIELDS)
+    nf = N_LAYER_FIELDS
     out = np.empty(N_STRATUM_SLOTS)
     for i in range(params.shape[0]):
         p = params[i]
@@ -234,13 +238,14 @@ def fill_profile(params, prof, n_layers, phi_base):
                 phi = phi_base[i]
             else:
                 thick, rho, E, nu, mu, k0, phi, cd, cms, strength = (
-                    prof[i, c], prof[i, c + 1], prof[i, c + 2], prof[i, c + 3],
-                    prof[i, c + 4], prof[i, c + 5], prof[i, c + 6], prof[i, c + 7],
-                    prof[i, c + 8], prof[i, c + 9])
+                    prof[i, c + L_THICK], prof[i, c + L_RHO], prof[i, c + L_E],
+                    prof[i, c + L_NU], prof[i, c + L_MU], prof[i, c + L_K0],
+                    prof[i, c + L_PHI], prof[i, c + L_CD], prof[i, c + L_CMS],
+                    prof[i, c + L_STRENGTH])
             if k + 1 < n_layers:
                 cn = 1 + (k + 1) * nf
-                n_cms, n_str, n_E, n_nu = prof[i, cn + 8], prof[i, cn + 9], prof[i, cn + 2], \
-                    prof[i, cn + 3]
+                n_cms, n_str, n_E, n_nu = (prof[i, cn + L_CMS], prof[i, cn + L_STRENGTH],
+                                           prof[i, cn + L_E], prof[i, cn + L_NU])
             else:  # the next stratum is the base (or there is none)
                 n_cms, n_str, n_E, n_nu = p[P_CMS], prof[i, 0], p[P_E], p[P_NU]
             sigma_top = sigma
@@ -344,6 +349,28 @@ def _side(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d):
 
 
 @jit
+def _side_with_rock(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, rock_l, width_ratio):
+    """:func:`_side` over ``[xa, xb]``, where the part of the axis ahead of ``rock_l`` bears
+    over ``width_ratio`` times the body's width: a rock driven ahead of the nose bears
+    sideways too, over its own width for its diameter's length of the axis
+    (docs/model/planar.md, "A rock met at impact"; ``rock_l = 0`` without one)."""
+    q_net = 0.0
+    m_net = 0.0
+    q_abs = 0.0
+    mid = rock_l if rock_l < xb else xb
+    if mid > xa:
+        q_net, m_net, q_abs = _side(xa, mid, zp, ct, w0, om, a, width_ratio * c0,
+                                    width_ratio * np_rho_gn_d, width_ratio * cd_rho_d)
+        xa = mid
+    if xb > xa:
+        dq, dm, da = _side(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d)
+        q_net += dq
+        m_net += dm
+        q_abs += da
+    return q_net, m_net, q_abs
+
+
+@jit
 def soil_load(p, x_c, z_c, vx, vz, th, om, adv, adv_max_hist, f_env_max_hist):
     """The soil's load on the primary, in the surface frame.
 
@@ -426,20 +453,8 @@ def _soil_load(p, x_c, z_c, vx, vz, st, ct, om, adv, adv_max_hist, f_env_max_his
     if xb > xa:
         np_rho_gn_d = p[P_NP] * rho * gn * diam
         cd_rho_d = p[P_CD] * rho * diam
-        # A rock driven ahead of the nose bears sideways too, over its own width for its
-        # diameter's length of the axis (docs/model/planar.md).
-        rock_l = p[P_ROCK_L]
-        mid = rock_l if rock_l < xb else xb
-        if mid > xa:
-            wr = p[P_ROCK_W] / diam
-            q_net, m_net, q_abs = _side(xa, mid, zp, ct, w0, om, a, 0.0, wr * np_rho_gn_d,
-                                        wr * cd_rho_d)
-            xa = mid
-        if xb > xa:
-            dq, dm, da = _side(xa, xb, zp, ct, w0, om, a, 0.0, np_rho_gn_d, cd_rho_d)
-            q_net += dq
-            m_net += dm
-            q_abs += da
+        q_net, m_net, q_abs = _side_with_rock(xa, xb, zp, ct, w0, om, a, 0.0, np_rho_gn_d,
+                                              cd_rho_d, p[P_ROCK_L], p[P_ROCK_W] / diam)
     s = u * (1.0 / FRICTION_BAND_MPS)
     s = 1.0 if s > 1.0 else s
     s = -1.0 if s < -1.0 else s
@@ -561,21 +576,11 @@ def _profile_soil_load(p, zp, ct, u, w0, om, a, adv, adv_max_hist, f_env_max_his
             hi = xb if hi > xb else hi
             if hi <= lo:
                 continue
-            c0 = p[at + S_SIDE0]
-            c1 = p[at + S_SIDE1]
-            cd = p[at + S_SIDE_CD]
-            mid = rock_l if rock_l < hi else hi
-            if mid > lo:  # a rock ahead of the nose bears over its own width
-                dq, dm, da = _side(lo, mid, zp, ct, w0, om, a, wr * c0, wr * c1, wr * cd)
-                q_net += dq
-                m_net += dm
-                mu_q += p[at + S_MU] * da
-                lo = mid
-            if hi > lo:
-                dq, dm, da = _side(lo, hi, zp, ct, w0, om, a, c0, c1, cd)
-                q_net += dq
-                m_net += dm
-                mu_q += p[at + S_MU] * da
+            dq, dm, da = _side_with_rock(lo, hi, zp, ct, w0, om, a, p[at + S_SIDE0],
+                                         p[at + S_SIDE1], p[at + S_SIDE_CD], rock_l, wr)
+            q_net += dq
+            m_net += dm
+            mu_q += p[at + S_MU] * da
     sgn = u * (1.0 / FRICTION_BAND_MPS)
     sgn = 1.0 if sgn > 1.0 else sgn
     sgn = -1.0 if sgn < -1.0 else sgn
