@@ -112,8 +112,8 @@ not at 8), more and the lanes left idle at the end of a block cost more."""
  S_MERGE, S_STOP, S_DIVERGED, S_EVENT, S_FMS, S_FDD, S_FFR, S_FEFF, S_FLL, S_SNOSE,
  S_NEXT_REC, S_PTOP, S_PBIN, S_PADD, S_H, S_T, S_HLAST, S_HMIN, S_HMAX, S_NREJ,
  S_MISSED, S_YOLD, S_UOLD, S_AOLD, S_BOLD, S_ZMOLD, S_CMOLD, S_RISE_PL, S_RISE_NOSE,
- S_PEAKSTEP, S_BLEND) = range(55)
-N_STATE = 55
+ S_PEAKSTEP, S_BLEND, S_RETRY, S_RETRY_ACC, S_HTRY, S_SW0, S_SW1, S_VN, S_UN) = range(62)
+N_STATE = 62
 # S_H is the step the lane tries next, S_HLAST the one its last accepted step took, S_T
 # its time; S_HMIN / S_HMAX the extremes of the accepted steps, S_NREJ the rejections and
 # S_MISSED a step accepted at the floor H_MIN_S although it missed the tolerances.
@@ -122,6 +122,10 @@ N_STATE = 55
 # S_RISE_PL / S_RISE_NOSE: the signal was rising at the end of the last step.
 # On a soil profile, S_BLEND flags a lane whose next step may come within the failure
 # depth of an interface ahead (:func:`_needs_blend`).
+# S_RETRY flags a step retried to end just past a limiter kink (1) or inside the stop's
+# window (2), whose length the scalar pass places (:func:`_lane_retry`) from the tried
+# step S_HTRY, whether it was accepted (S_RETRY_ACC, at the floor), the kink's switching
+# function at its ends (S_SW0, S_SW1) and its end velocities (S_VN, S_UN).
 (C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
  C_RUNAWAY, C_VPRIM0, C_VPL0, C_ADAPT, C_INV_TOLZ, C_TAU, C_TOLP, C_TMAX, C_IPRIM,
@@ -1084,14 +1088,19 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     acc = (not adapt) | within | (at_floor & (not iface))
     missed = adapt & (not within) & at_floor & (not iface)
     if adaptive:  # a constant: the fixed-step loop keeps none of this
-        # Rejected for a kink: retry to end just past it; otherwise the error ladder.
-        th_kink = _crossing(sw0, sw1, cd0, cd1, h)
-        h_next = (h * (1.01 * th_kink) if ((e_kink > 1.0) & (e_kink >= e))
-                  else h * _step_factor(e))
-        # Into the stop's window, at its middle on the chords (a retry that misses it
-        # looks again, within the shorter step).
-        th_stop = 0.5 * (v / (v - vn) + u / (u - un))
-        h_next = h * th_stop if stop_inside else h_next
+        # The error ladder; a step rejected for a kink is retried to end just past it,
+        # and one with the stop inside it into the stop's window: those (a few in a
+        # hundred steps) the scalar pass places (_lane_retry), since the crossing's
+        # divisions and Newton steps cost every lane 13 % of a step here.
+        h_next = h * _step_factor(e)
+        retry = adapt & (not iface) & (stop_inside | ((e_kink > 1.0) & (e_kink >= e)))
+        S[S_RETRY * W + j] = (2.0 if stop_inside else 1.0) if retry else 0.0
+        S[S_RETRY_ACC * W + j] = 1.0 if acc else 0.0
+        S[S_HTRY * W + j] = h
+        S[S_SW0 * W + j] = sw0
+        S[S_SW1 * W + j] = sw1
+        S[S_VN * W + j] = vn
+        S[S_UN * W + j] = un
         if PROFILE_LAYERS > 0:
             # Short of the boundary, unless the step starts within half the overshoot of
             # it: then across, by about as much as it starts short.
@@ -1100,13 +1109,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
             h_if = h * (2.0 * th_if if near else th_if * (1.0 - 1e-8))
             h_if = 1e-14 if h_if < 1e-14 else h_if
             h_next = h_if if iface else h_next
-        # A retry is always shorter, so every impact moves on (down to the floor H_MIN_S).
-        h_next = h_next if (acc | (h_next < 0.9 * h)) else 0.9 * h
-        # (The step across a layer boundary may be shorter than the floor: it must end
-        # within INTERFACE_OVERSHOOT_M of the boundary.)
-        h_next = H_MIN_S if ((h_next < H_MIN_S) & (not iface)) else h_next
-        h_next = H_MAX_S if h_next > H_MAX_S else h_next
-        S[S_H * W + j] = h_next if adapt else h
+        S[S_H * W + j] = _bounded_step(h_next, h, acc, iface) if adapt else h
         S[S_NREJ * W + j] += 0.0 if acc else 1.0
         S[S_MISSED * W + j] = 1.0 if missed else S[S_MISSED * W + j]
         S[S_T * W + j] += h if acc else 0.0
@@ -1198,7 +1201,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     S[S_DIVERGED * W + j] = 1.0 if diverged else 0.0
     event = diverged | turn | widen | stopped | timed_out | record
     if adaptive:
-        event = event | (S[S_PEAKSTEP * W + j] != 0.0)
+        event = event | (S[S_PEAKSTEP * W + j] != 0.0) | (S[S_RETRY * W + j] != 0.0)
     if PROFILE_LAYERS > 0:
         # The strata of the step's end: still those of its start, unless it left the depth
         # ranges they hold for (:func:`_left_strata`).
@@ -1206,6 +1209,41 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         S[S_BLEND * W + j] = 1.0 if _needs_blend(S, C, R, j, adaptive) else 0.0
     S[S_EVENT * W + j] = 1.0 if event else 0.0
     return event
+
+
+@jit(inline=lane_inline)
+def _bounded_step(h_next, h, acc, iface):
+    """The next step from its proposal ``h_next`` after a step of ``h``: a retry is always
+    shorter, so every impact moves on (down to the floor H_MIN_S), and no step is longer
+    than H_MAX_S.  (The step across a layer boundary, ``iface``, may be shorter than the
+    floor: it must end within INTERFACE_OVERSHOOT_M of the boundary.)"""
+    h_next = h_next if (acc | (h_next < 0.9 * h)) else 0.9 * h
+    h_next = H_MIN_S if ((h_next < H_MIN_S) & (not iface)) else h_next
+    return H_MAX_S if h_next > H_MAX_S else h_next
+
+
+@jit
+def _lane_retry(S, C, R, j):
+    """Place lane ``j``'s next step after one flagged ``S_RETRY`` (see
+    :func:`_advance_lane`): to end just past the limiter kink that made the error, at the
+    root of its switching function on the cubic Hermite interpolant (:func:`_crossing`),
+    or inside the window where both bodies stop, at its middle on the chords of ``v`` and
+    ``u`` (a retry that misses it looks again, within the shorter step).  The same
+    expressions as the lane loop's, on the same numbers, so the same steps to the bit."""
+    W = LANES
+    h = S[S_HTRY * W + j]
+    v = S[S_VOLD * W + j]
+    u = S[S_UOLD * W + j]
+    vn = S[S_VN * W + j]
+    un = S[S_UN * W + j]
+    if S[S_RETRY * W + j] == 2.0:
+        h_next = h * (0.5 * (v / (v - vn) + u / (u - un)))
+    else:
+        th_kink = _crossing(S[S_SW0 * W + j], S[S_SW1 * W + j], u - v, un - vn, h)
+        h_next = h * (1.01 * th_kink)
+    S[S_H * W + j] = _bounded_step(h_next, h, S[S_RETRY_ACC * W + j] != 0.0, False)
+    if PROFILE_LAYERS > 0:  # the reach of the next step is the placed step's
+        S[S_BLEND * W + j] = 1.0 if _needs_blend(S, C, R, j, True) else 0.0
 
 
 @jit(inline=lane_inline)
@@ -1479,6 +1517,8 @@ def _lanes_events(rows, index, t_max, out, trace_slot, traces, trace_stride, tra
         slot = lane_slot[j]
         diverged = S[S_DIVERGED * W + j] != 0.0
         if not diverged:
+            if S[S_RETRY * W + j] != 0.0:
+                _lane_retry(S, C, R, j)
             if S[S_TURN * W + j] != 0.0:
                 zp = hermite_peak(S[S_ZOLD * W + j], S[S_VOLD * W + j], S[S_Z * W + j],
                                   S[S_V * W + j], S[S_HLAST * W + j])
