@@ -122,10 +122,11 @@ N_STATE = 62
 # S_RISE_PL / S_RISE_NOSE: the signal was rising at the end of the last step.
 # On a soil profile, S_BLEND flags a lane whose next step may come within the failure
 # depth of an interface ahead (:func:`_needs_blend`).
-# S_RETRY flags a step retried to end just past a limiter kink (1) or inside the stop's
-# window (2), whose length the scalar pass places (:func:`_lane_retry`) from the tried
-# step S_HTRY, whether it was accepted (S_RETRY_ACC, at the floor), the kink's switching
-# function at its ends (S_SW0, S_SW1) and its end velocities (S_VN, S_UN).
+# S_RETRY flags a step retried to end just past a limiter kink (1), inside the stop's
+# window (2) or at a layer boundary (3), whose length the scalar pass places
+# (:func:`_lane_retry`) from the tried step S_HTRY, whether it was accepted (S_RETRY_ACC,
+# at the floor), the switching function at its ends (S_SW0, S_SW1: the kink's, or the
+# nose's distance to the boundary) and its end velocities (S_VN, S_UN).
 (C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
  C_RUNAWAY, C_VPRIM0, C_VPL0, C_ADAPT, C_INV_TOLZ, C_TAU, C_TOLP, C_TMAX, C_IPRIM,
@@ -1092,23 +1093,22 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         # and one with the stop inside it into the stop's window: those (a few in a
         # hundred steps) the scalar pass places (_lane_retry), since the crossing's
         # divisions and Newton steps cost every lane 13 % of a step here.
+        # A step across a layer boundary is retried to end at it (kind 3, also placed
+        # there), whatever else it met.
         h_next = h * _step_factor(e)
         retry = adapt & (not iface) & (stop_inside | ((e_kink > 1.0) & (e_kink >= e)))
-        S[S_RETRY * W + j] = (2.0 if stop_inside else 1.0) if retry else 0.0
+        kind = (2.0 if stop_inside else 1.0) if retry else 0.0
+        if PROFILE_LAYERS > 0:
+            kind = 3.0 if (adapt & iface) else kind
+            sw0 = ib0 if iface else sw0
+            sw1 = ib1 if iface else sw1
+        S[S_RETRY * W + j] = kind
         S[S_RETRY_ACC * W + j] = 1.0 if acc else 0.0
         S[S_HTRY * W + j] = h
         S[S_SW0 * W + j] = sw0
         S[S_SW1 * W + j] = sw1
         S[S_VN * W + j] = vn
         S[S_UN * W + j] = un
-        if PROFILE_LAYERS > 0:
-            # Short of the boundary, unless the step starts within half the overshoot of
-            # it: then across, by about as much as it starts short.
-            th_if = _crossing(ib0, ib1, v, vn, h)
-            near = abs(ib0) <= 0.5 * INTERFACE_OVERSHOOT_M
-            h_if = h * (2.0 * th_if if near else th_if * (1.0 - 1e-8))
-            h_if = 1e-14 if h_if < 1e-14 else h_if
-            h_next = h_if if iface else h_next
         S[S_H * W + j] = _bounded_step(h_next, h, acc, iface) if adapt else h
         S[S_NREJ * W + j] += 0.0 if acc else 1.0
         S[S_MISSED * W + j] = 1.0 if missed else S[S_MISSED * W + j]
@@ -1226,9 +1226,10 @@ def _bounded_step(h_next, h, acc, iface):
 def _lane_retry(S, C, R, j):
     """Place lane ``j``'s next step after one flagged ``S_RETRY`` (see
     :func:`_advance_lane`): to end just past the limiter kink that made the error, at the
-    root of its switching function on the cubic Hermite interpolant (:func:`_crossing`),
-    or inside the window where both bodies stop, at its middle on the chords of ``v`` and
-    ``u`` (a retry that misses it looks again, within the shorter step).  The same
+    root of its switching function on the cubic Hermite interpolant (:func:`_crossing`);
+    inside the window where both bodies stop, at its middle on the chords of ``v`` and
+    ``u`` (a retry that misses it looks again, within the shorter step); or just short of
+    the layer boundary the step crossed.  The same
     expressions as the lane loop's, on the same numbers, so the same steps to the bit."""
     W = LANES
     h = S[S_HTRY * W + j]
@@ -1236,12 +1237,23 @@ def _lane_retry(S, C, R, j):
     u = S[S_UOLD * W + j]
     vn = S[S_VN * W + j]
     un = S[S_UN * W + j]
-    if S[S_RETRY * W + j] == 2.0:
+    kind = S[S_RETRY * W + j]
+    iface = kind == 3.0
+    if iface:
+        # Short of the boundary, unless the step starts within half the overshoot of it:
+        # then across, by about as much as it starts short (S_SW0, S_SW1: the nose's
+        # distance to the boundary at the step's two ends).
+        ib0 = S[S_SW0 * W + j]
+        th_if = _crossing(ib0, S[S_SW1 * W + j], v, vn, h)
+        near = abs(ib0) <= 0.5 * INTERFACE_OVERSHOOT_M
+        h_next = h * (2.0 * th_if if near else th_if * (1.0 - 1e-8))
+        h_next = 1e-14 if h_next < 1e-14 else h_next
+    elif kind == 2.0:
         h_next = h * (0.5 * (v / (v - vn) + u / (u - un)))
     else:
         th_kink = _crossing(S[S_SW0 * W + j], S[S_SW1 * W + j], u - v, un - vn, h)
         h_next = h * (1.01 * th_kink)
-    S[S_H * W + j] = _bounded_step(h_next, h, S[S_RETRY_ACC * W + j] != 0.0, False)
+    S[S_H * W + j] = _bounded_step(h_next, h, S[S_RETRY_ACC * W + j] != 0.0, iface)
     if PROFILE_LAYERS > 0:  # the reach of the next step is the placed step's
         S[S_BLEND * W + j] = 1.0 if _needs_blend(S, C, R, j, True) else 0.0
 
