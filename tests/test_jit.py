@@ -3,7 +3,7 @@
 LLVM's loop vectoriser chooses by a cost table per CPU; on AVX2 CPUs it left the lane loop
 under step control scalar (twice the time a step, and no error anywhere to say so), while
 an AVX-512 CPU vectorised the same source.  penrisk therefore forces the width while its
-functions compile (:func:`penrisk.core.jit.forced_vector_width`).  These tests read the
+lane loops compile (:func:`penrisk.core.jit.forced_vector_width`).  These tests read the
 machine code, so they hold on any machine, busy or not; the bench shows the time.
 """
 
@@ -13,36 +13,56 @@ import re
 
 import numpy as np
 import pytest
+from llvmlite import binding as llvm
+from numba import typeof
 
 import penrisk
 from penrisk.core import jit as J
-from penrisk.core.kernel import LANES
+from penrisk.core.kernel import LANES, N_CONST, N_STATE
 
-X86 = platform.machine().lower() in ("x86_64", "amd64")
 YMM_OP = re.compile(r"\bv\w+pd\s+[^\n]*%ymm")
+AVX2 = (platform.machine().lower() in ("x86_64", "amd64")
+        and "+avx2" in llvm.get_host_cpu_features().flatten().split(","))
 
 
-def _ymm_ops(function, *args):
-    """Packed double operations on 256-bit registers in ``function``'s machine code,
-    compiled afresh through penrisk's ``jit`` (uncached) for ``args``."""
-    fresh = J.jit(function.py_func, cache=False)
-    fresh(*args)
-    return len(YMM_OP.findall(fresh.inspect_asm(fresh.signatures[0])))
+@pytest.fixture
+def llvm_options(monkeypatch):
+    """Every LLVM option penrisk sets, in order."""
+    given = []
+    set_option = llvm.set_option
+
+    def record(name, option):
+        given.append(option)
+        set_option(name, option)
+
+    monkeypatch.setattr(llvm, "set_option", record)
+    return given
 
 
-@pytest.mark.skipif(not X86, reason="reads x86 machine code")
-def test_the_lane_loop_under_step_control_is_vector_code(capfd):
-    kernel = penrisk.BASELINE.kernel
-    n = 4096 * LANES  # room for every slot of S, C and R: the loop only reads and writes them
-    state, const, rows, pulse = np.zeros(n), np.ones(n), np.zeros(n), np.zeros((LANES, 64))
-    ops = _ymm_ops(kernel._lanes_advance_adaptive_weighted, state, const, rows, pulse)
-    # Scalar, the loop has none; vectorised (4 lanes an instruction), about a thousand.
-    assert ops > 200, f"the adaptive lane loop went scalar ({ops} packed ymm operations)"
+@pytest.mark.skipif(not AVX2, reason="reads x86 AVX2 machine code")
+@pytest.mark.skipif(not J.can_force_vector_width(), reason="LLVM < 15: nothing is forced")
+@pytest.mark.parametrize("loop", ["_lanes_advance_adaptive_weighted", "_lanes_advance_fixed_weighted"])
+def test_the_lane_loops_are_vector_code(loop, llvm_options, capfd):
+    # A fresh, uncached compile through penrisk's jit (not run: only its code is read).
+    fresh = J.jit(getattr(penrisk.BASELINE.kernel, loop).py_func, cache=False)
+    arrays = (np.zeros(N_STATE * LANES), np.zeros(N_CONST * LANES), np.zeros(64 * LANES),
+              np.zeros((LANES, 64)))
+    sig = tuple(typeof(a) for a in arrays)
+    fresh.compile(sig)
+    ops = len(YMM_OP.findall(fresh.inspect_asm(sig)))
+    # Scalar, the loop under step control has none; vectorised (4 lanes an
+    # instruction) it has about a thousand, the fixed-step loop about 500.
+    assert ops > 200, f"{loop} went scalar ({ops} packed ymm operations)"
+    assert llvm_options == [f"-force-vector-width={J.VECTOR_WIDTH}", "-force-vector-width=0"]
     # LLVM's remarks on the loops that a forced width cannot vectorise stay off stderr.
     assert "loop not vectorized" not in capfd.readouterr().err
+    # A compile already done is passed straight on, with nothing set.
+    fresh.compile(sig)
+    assert len(llvm_options) == 2
 
 
-def test_a_compile_keeps_what_else_went_to_stderr(capfd):
+@pytest.mark.skipif(not J.can_force_vector_width(), reason="LLVM < 15: nothing is filtered")
+def test_a_compile_passes_on_what_else_went_to_stderr(capfd, llvm_options):
     with J.forced_vector_width():
         with J.forced_vector_width():  # nested compiles: the callees of a function
             os.write(2, b"remark: <unknown>:0:0: loop not vectorized: Loop contains an "
@@ -50,5 +70,24 @@ def test_a_compile_keeps_what_else_went_to_stderr(capfd):
         os.write(2, b"a warning of numba's, kept\n")
         assert J._forcing == 1
     assert J._forcing == 0
-    err = capfd.readouterr().err
-    assert err == "a warning of numba's, kept\n"
+    assert capfd.readouterr().err == "a warning of numba's, kept\n"
+    assert llvm_options == [f"-force-vector-width={J.VECTOR_WIDTH}", "-force-vector-width=0"]
+
+
+def test_an_error_inside_a_compile_gives_the_width_and_stderr_back(capfd, llvm_options):
+    with pytest.raises(RuntimeError, match="typing failed"):
+        with J.forced_vector_width():
+            raise RuntimeError("typing failed")
+    assert J._forcing == 0
+    os.write(2, b"after\n")
+    assert capfd.readouterr().err == "after\n"
+    assert llvm_options in ([], [f"-force-vector-width={J.VECTOR_WIDTH}",
+                                 "-force-vector-width=0"])
+
+
+def test_llvm_14_is_left_alone(monkeypatch, llvm_options):
+    # LLVM 14 cannot set an option twice: forcing there could never be undone.
+    monkeypatch.setattr(J, "can_force_vector_width", lambda: False)
+    with J.forced_vector_width():
+        pass
+    assert llvm_options == []

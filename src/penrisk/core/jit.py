@@ -10,7 +10,7 @@ loaded from disk.
 
 import os
 import sys
-import tempfile
+import threading
 from contextlib import contextmanager
 
 from numba import njit
@@ -45,11 +45,25 @@ def lane_inline(expr, caller, callee):
 
 VECTOR_WIDTH = 4
 """Doubles per SIMD operation that LLVM's loop vectoriser is told to use while penrisk's
-functions compile: one AVX2 register (the lane loops advance ``LANES = 16`` impacts, four
+lane loops compile: one AVX2 register (the lane loops advance ``LANES = 16`` impacts, four
 such vectors)."""
+
+FORCING_LLVM = (15,)
+"""The oldest LLVM whose options can be set again: LLVM 14 (llvmlite 0.43, numba 0.60)
+refuses a second ``-force-vector-width`` ("may only occur zero or one times"), so the
+width could not be given back to its cost model, and there the lane loops keep LLVM's
+own choice (scalar under step control on AVX2 CPUs)."""
 
 _forcing = 0
 _NOT_VECTORISED = b"loop not vectorized"
+
+
+def can_force_vector_width() -> bool:
+    """Whether this process's LLVM lets :func:`forced_vector_width` set and unset the
+    width."""
+    from llvmlite import binding as llvm
+
+    return tuple(llvm.llvm_version_info) >= FORCING_LLVM
 
 
 @contextmanager
@@ -64,16 +78,20 @@ def forced_vector_width():
     CPU.  Legality is still LLVM's: a loop that cannot be vectorised stays scalar.  The
     numbers do not change: a lane loop sums no floats (a forced width would let LLVM
     reorder such a sum), and without fast-math a vector lane computes what the scalar code
-    does, to the bit (a 10^5-sample reference campaign: every result identical).
+    does, to the bit (a 10^5-sample reference campaign: every result identical).  A user
+    effect is compiled into the lane loop: a loop of its own that sums floats may be
+    summed in another order (its results then differ in the last bits, the same on every
+    run).
 
     ``-force-vector-width`` is a global option of LLVM, so it is set under numba's
-    compiler lock, which every compile in the process takes, and only for penrisk's own
-    compiles (its default, 0, is LLVM's own choice).  (``-force-target-instruction-cost``
+    compiler lock, which every compile in the process takes, and only for penrisk's lane
+    loops (its default, 0, is LLVM's own choice).  (``-force-target-instruction-cost``
     would leave the width to the cost model, but it cannot be unset: once given, even 0
-    is a cost, and every later loop of the process would stay scalar.)  A forced loop that
-    LLVM cannot vectorise makes it print a remark on the process's standard error, which
-    it does not let a caller turn off: while penrisk compiles, file descriptor 2 goes to a
-    temporary file, and everything in it but those remarks is written back after.
+    is a cost, and every later loop of the process would stay scalar.)  On an LLVM older
+    than :data:`FORCING_LLVM` nothing is forced.  A forced loop that LLVM cannot
+    vectorise makes it print a remark on the process's standard error, which it does not
+    let a caller turn off: while a lane loop compiles, file descriptor 2 goes through a
+    pipe, and a thread passes on everything but those remarks as it comes.
     """
     global _forcing
     from llvmlite import binding as llvm
@@ -81,57 +99,100 @@ def forced_vector_width():
 
     with global_compiler_lock:
         outermost = _forcing == 0
-        if outermost:
-            captured = _capture_stderr()
-            llvm.set_option("penrisk", f"-force-vector-width={VECTOR_WIDTH}")
         _forcing += 1
+        captured = None
+        forced = False
         try:
+            if outermost and can_force_vector_width():
+                captured = _filter_stderr()
+                llvm.set_option("penrisk", f"-force-vector-width={VECTOR_WIDTH}")
+                forced = True
             yield
         finally:
             _forcing -= 1
-            if outermost:
-                llvm.set_option("penrisk", "-force-vector-width=0")
-                _release_stderr(captured)
+            try:
+                if forced:
+                    llvm.set_option("penrisk", "-force-vector-width=0")
+            finally:
+                _restore_stderr(captured)
 
 
-def _capture_stderr():
-    """Point file descriptor 2 at a temporary file; ``None`` where it cannot be."""
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError, AttributeError):
-        return None
-    sink = tempfile.TemporaryFile()
-    os.dup2(sink.fileno(), 2)
-    return saved, sink
-
-
-def _release_stderr(captured) -> None:
-    """Restore file descriptor 2 and write back what went to it, but LLVM's remarks on
-    loops it did not vectorise."""
-    if captured is None:
-        return
-    saved, sink = captured
+def _filter_stderr():
+    """Send file descriptor 2 through a pipe whose reader thread writes every line on to
+    the original standard error but LLVM's remarks on loops it did not vectorise;
+    ``None`` (nothing filtered) where that cannot be done."""
     try:
         sys.stderr.flush()
     except (OSError, ValueError, AttributeError):
         pass
-    os.dup2(saved, 2)
+    try:
+        saved = os.dup(2)
+    except OSError:
+        return None
+    try:
+        read_end, write_end = os.pipe()
+    except OSError:
+        os.close(saved)
+        return None
+    os.dup2(write_end, 2)
+    os.close(write_end)
+    reader = threading.Thread(target=_pass_on, args=(read_end, saved), daemon=True,
+                              name="penrisk-llvm-remarks")
+    reader.start()
+    return saved, reader
+
+
+def _pass_on(read_end: int, out: int) -> None:
+    with os.fdopen(read_end, "rb", buffering=0) as pipe:
+        pending = b""
+        while True:
+            chunk = pipe.read(65536)
+            if not chunk:
+                break
+            lines = (pending + chunk).split(b"\n")
+            pending = lines.pop()
+            kept = [line + b"\n" for line in lines
+                    if not (line.startswith(b"remark: ") and _NOT_VECTORISED in line)]
+            if kept:
+                try:
+                    os.write(out, b"".join(kept))
+                except OSError:
+                    pass
+        if pending:
+            try:
+                os.write(out, pending)
+            except OSError:
+                pass
+
+
+def _restore_stderr(captured) -> None:
+    """Point file descriptor 2 back at the original standard error; the reader thread
+    then reads the pipe to its end."""
+    if captured is None:
+        return
+    saved, reader = captured
+    try:
+        sys.stderr.flush()
+    except (OSError, ValueError, AttributeError):
+        pass
+    os.dup2(saved, 2)  # closes the pipe's write end: the reader sees its end
+    reader.join()
     os.close(saved)
-    sink.seek(0)
-    kept = [line for line in sink.read().splitlines(keepends=True)
-            if not (line.startswith(b"remark: ") and _NOT_VECTORISED in line)]
-    sink.close()
-    if kept:
-        os.write(2, b"".join(kept))
 
 
 def _compiling_vectorised(dispatcher):
-    """``dispatcher`` with every compile of it (loading it from the disk cache too) under
-    :func:`forced_vector_width`; its callees compile inside that compile."""
+    """``dispatcher`` with every new compile of it (loading it from the disk cache too)
+    under :func:`forced_vector_width`; its callees compile inside that compile.  (numba
+    calls ``compile`` again each time it types a call of an already compiled function:
+    that one is passed straight on.)"""
+    from numba.core import sigutils
+
     compile_ = dispatcher.compile
 
     def compile(sig):
+        args, _ = sigutils.normalize_signature(sig)
+        if tuple(args) in dispatcher.overloads:
+            return compile_(sig)
         with forced_vector_width():
             return compile_(sig)
 
@@ -147,7 +208,8 @@ def _dispatcher(function, options):
     # every other reduction (the payload pulse's histogram sum, for one).  The lane loops
     # sum no floats, and numba finalises each function's machine code in its own compile,
     # so the forcing stays with them.
-    if function.__name__.startswith(LANE_LOOP):
+    # (Under NUMBA_DISABLE_JIT=1, njit returns the Python function: nothing to compile.)
+    if function.__name__.startswith(LANE_LOOP) and hasattr(dispatcher, "overloads"):
         _compiling_vectorised(dispatcher)
     return dispatcher
 

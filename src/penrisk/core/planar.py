@@ -349,25 +349,28 @@ def _side(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d):
 
 
 @jit
-def _side_with_rock(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, rock_l, width_ratio):
-    """:func:`_side` over ``[xa, xb]``, where the part of the axis ahead of ``rock_l`` bears
-    over ``width_ratio`` times the body's width: a rock driven ahead of the nose bears
-    sideways too, over its own width for its diameter's length of the axis
-    (docs/model/planar.md, "A rock met at impact"; ``rock_l = 0`` without one)."""
-    q_net = 0.0
-    m_net = 0.0
-    q_abs = 0.0
+def _side_with_rock(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, rock_l, width_ratio,
+                    mu, q_net, m_net, mu_q):
+    """:func:`_side` over ``[xa, xb]`` added to the running sums ``q_net, m_net, mu_q`` (the
+    side's load, its moment and ``mu`` times its magnitude), where the part of the axis
+    ahead of ``rock_l`` bears over ``width_ratio`` times the body's width: a rock driven
+    ahead of the nose bears sideways too, over its own width for its diameter's length of
+    the axis (docs/model/planar.md, "A rock met at impact"; ``rock_l = 0`` without one).
+    Each piece is added on its own, as the callers did before this helper held the split."""
     mid = rock_l if rock_l < xb else xb
     if mid > xa:
-        q_net, m_net, q_abs = _side(xa, mid, zp, ct, w0, om, a, width_ratio * c0,
-                                    width_ratio * np_rho_gn_d, width_ratio * cd_rho_d)
+        dq, dm, da = _side(xa, mid, zp, ct, w0, om, a, width_ratio * c0,
+                           width_ratio * np_rho_gn_d, width_ratio * cd_rho_d)
+        q_net += dq
+        m_net += dm
+        mu_q += mu * da
         xa = mid
     if xb > xa:
         dq, dm, da = _side(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d)
         q_net += dq
         m_net += dm
-        q_abs += da
-    return q_net, m_net, q_abs
+        mu_q += mu * da
+    return q_net, m_net, mu_q
 
 
 @jit
@@ -454,7 +457,8 @@ def _soil_load(p, x_c, z_c, vx, vz, st, ct, om, adv, adv_max_hist, f_env_max_his
         np_rho_gn_d = p[P_NP] * rho * gn * diam
         cd_rho_d = p[P_CD] * rho * diam
         q_net, m_net, q_abs = _side_with_rock(xa, xb, zp, ct, w0, om, a, 0.0, np_rho_gn_d,
-                                              cd_rho_d, p[P_ROCK_L], p[P_ROCK_W] / diam)
+                                              cd_rho_d, p[P_ROCK_L], p[P_ROCK_W] / diam,
+                                              1.0, 0.0, 0.0, 0.0)
     s = u * (1.0 / FRICTION_BAND_MPS)
     s = 1.0 if s > 1.0 else s
     s = -1.0 if s < -1.0 else s
@@ -576,11 +580,9 @@ def _profile_soil_load(p, zp, ct, u, w0, om, a, adv, adv_max_hist, f_env_max_his
             hi = xb if hi > xb else hi
             if hi <= lo:
                 continue
-            dq, dm, da = _side_with_rock(lo, hi, zp, ct, w0, om, a, p[at + S_SIDE0],
-                                         p[at + S_SIDE1], p[at + S_SIDE_CD], rock_l, wr)
-            q_net += dq
-            m_net += dm
-            mu_q += p[at + S_MU] * da
+            q_net, m_net, mu_q = _side_with_rock(lo, hi, zp, ct, w0, om, a, p[at + S_SIDE0],
+                                                 p[at + S_SIDE1], p[at + S_SIDE_CD], rock_l,
+                                                 wr, p[at + S_MU], q_net, m_net, mu_q)
     sgn = u * (1.0 / FRICTION_BAND_MPS)
     sgn = 1.0 if sgn > 1.0 else sgn
     sgn = -1.0 if sgn < -1.0 else sgn
