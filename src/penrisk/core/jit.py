@@ -163,11 +163,14 @@ def _pass_on(read_end: int, out: int) -> None:
                 os.write(out, pending)
             except OSError:
                 pass
+    os.close(out)
 
 
 def _restore_stderr(captured) -> None:
     """Point file descriptor 2 back at the original standard error; the reader thread
-    then reads the pipe to its end."""
+    then reads the pipe to its end and closes its copy of the original.  (A process
+    started during the compile holds the pipe's write end as its stderr: the thread then
+    goes on passing its lines on until it exits, rather than this waiting for it.)"""
     if captured is None:
         return
     saved, reader = captured
@@ -176,8 +179,7 @@ def _restore_stderr(captured) -> None:
     except (OSError, ValueError, AttributeError):
         pass
     os.dup2(saved, 2)  # closes the pipe's write end: the reader sees its end
-    reader.join()
-    os.close(saved)
+    reader.join(timeout=1.0)
 
 
 def _compiling_vectorised(dispatcher):
