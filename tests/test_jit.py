@@ -81,8 +81,8 @@ def test_an_error_inside_a_compile_gives_the_width_and_stderr_back(capfd, llvm_o
     assert J._forcing == 0
     os.write(2, b"after\n")
     assert capfd.readouterr().err == "after\n"
-    assert llvm_options in ([], [f"-force-vector-width={J.VECTOR_WIDTH}",
-                                 "-force-vector-width=0"])
+    forced = [f"-force-vector-width={J.VECTOR_WIDTH}", "-force-vector-width=0"]
+    assert llvm_options == (forced if J.can_force_vector_width() else [])
 
 
 def test_llvm_14_is_left_alone(monkeypatch, llvm_options):

@@ -112,8 +112,8 @@ not at 8), more and the lanes left idle at the end of a block cost more."""
  S_MERGE, S_STOP, S_DIVERGED, S_EVENT, S_FMS, S_FDD, S_FFR, S_FEFF, S_FLL, S_SNOSE,
  S_NEXT_REC, S_PTOP, S_PBIN, S_PADD, S_H, S_T, S_HLAST, S_HMIN, S_HMAX, S_NREJ,
  S_MISSED, S_YOLD, S_UOLD, S_AOLD, S_BOLD, S_ZMOLD, S_CMOLD, S_RISE_PL, S_RISE_NOSE,
- S_PEAKSTEP, S_BLEND, S_RETRY, S_RETRY_ACC, S_HTRY, S_SW0, S_SW1, S_VN, S_UN) = range(62)
-N_STATE = 62
+ S_PEAKSTEP, S_BLEND, S_RETRY, S_SW0, S_SW1, S_VN, S_UN) = range(60)
+N_STATE = 60
 # S_H is the step the lane tries next, S_HLAST the one its last accepted step took, S_T
 # its time; S_HMIN / S_HMAX the extremes of the accepted steps, S_NREJ the rejections and
 # S_MISSED a step accepted at the floor H_MIN_S although it missed the tolerances.
@@ -124,9 +124,9 @@ N_STATE = 62
 # depth of an interface ahead (:func:`_needs_blend`).
 # S_RETRY flags a step retried to end just past a limiter kink (1), inside the stop's
 # window (2) or at a layer boundary (3), whose length the scalar pass places
-# (:func:`_lane_retry`) from the tried step S_HTRY, whether it was accepted (S_RETRY_ACC,
-# at the floor), the switching function at its ends (S_SW0, S_SW1: the kink's, or the
-# nose's distance to the boundary) and its end velocities (S_VN, S_UN).
+# (:func:`_lane_retry`) from the tried step (left in S_H), the switching function at its
+# ends (S_SW0, S_SW1: the kink's, or the nose's distance to the boundary) and its end
+# velocities (S_VN, S_UN).
 (C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
  C_RUNAWAY, C_VPRIM0, C_VPL0, C_ADAPT, C_INV_TOLZ, C_TAU, C_TOLP, C_TMAX, C_IPRIM,
@@ -1103,13 +1103,13 @@ def _advance_lane(S, C, R, j, adaptive, blend):
             sw0 = ib0 if iface else sw0
             sw1 = ib1 if iface else sw1
         S[S_RETRY * W + j] = kind
-        S[S_RETRY_ACC * W + j] = 1.0 if acc else 0.0
-        S[S_HTRY * W + j] = h
         S[S_SW0 * W + j] = sw0
         S[S_SW1 * W + j] = sw1
         S[S_VN * W + j] = vn
         S[S_UN * W + j] = un
-        S[S_H * W + j] = _bounded_step(h_next, h, acc, iface) if adapt else h
+        # (A lane to retry keeps the step it tried, for _lane_retry.)
+        S[S_H * W + j] = (_bounded_step(h_next, h, acc, iface)
+                          if (adapt & (kind == 0.0)) else h)
         S[S_NREJ * W + j] += 0.0 if acc else 1.0
         S[S_MISSED * W + j] = 1.0 if missed else S[S_MISSED * W + j]
         S[S_T * W + j] += h if acc else 0.0
@@ -1232,7 +1232,7 @@ def _lane_retry(S, C, R, j):
     the layer boundary the step crossed.  The same
     expressions as the lane loop's, on the same numbers, so the same steps to the bit."""
     W = LANES
-    h = S[S_HTRY * W + j]
+    h = S[S_H * W + j]
     v = S[S_VOLD * W + j]
     u = S[S_UOLD * W + j]
     vn = S[S_VN * W + j]
@@ -1253,7 +1253,10 @@ def _lane_retry(S, C, R, j):
     else:
         th_kink = _crossing(S[S_SW0 * W + j], S[S_SW1 * W + j], u - v, un - vn, h)
         h_next = h * (1.01 * th_kink)
-    S[S_H * W + j] = _bounded_step(h_next, h, S[S_RETRY_ACC * W + j] != 0.0, iface)
+    # Such a step was accepted only at the floor, and never one across a boundary (see
+    # acc in _advance_lane).
+    accepted = (not iface) and h <= H_MIN_S
+    S[S_H * W + j] = _bounded_step(h_next, h, accepted, iface)
     if PROFILE_LAYERS > 0:  # the reach of the next step is the placed step's
         S[S_BLEND * W + j] = 1.0 if _needs_blend(S, C, R, j, True) else 0.0
 
