@@ -20,7 +20,11 @@ def test_collision_keeps_momentum_and_the_payload_speed():
     m_rock = 2700.0 * 3.141592653589793 * 0.2**3 / 6.0
     assert r.trace.v_mps.values[0] == pytest.approx(LAB.m_prim_kg * 9.6 / (LAB.m_prim_kg + m_rock))
     assert r.trace.u_mps.values[0] == 9.6
-    assert abs(r.energy_residual) < 1e-6  # soil + limiter work balance after the collision
+    # soil + limiter work balance after the collision: a bookkeeping error there would be
+    # of the collision's energy (1e-2 and more); what is left is the step control's own
+    # error at the default 1e-5 m (1.4e-6 here, 1.9e-7 at 1e-6 m; the bound of
+    # test_step_control's energy balance)
+    assert abs(r.energy_residual) < 1e-5
 
 
 def test_radius_size_stones_change_little():

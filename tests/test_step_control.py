@@ -218,11 +218,22 @@ def test_a_step_alone_is_a_fixed_step_and_the_result_says_which_steps_were_taken
     assert fixed.dt_min_s == fixed.dt_max_s == 1e-5 and fixed.n_rejected == 0
     ctrl = penrisk.simulate(penrisk.Impact(MML, MARS_DEM, 50.0), trace=True)
     assert ctrl.dt_min_s < ctrl.dt_max_s and ctrl.n_steps < fixed.n_steps / 4
-    # the trace holds every accepted step, on its own times
+    # the trace holds every accepted step, on its own times, and the quarters of each
+    from penrisk.core.kernel import TRACE_INSIDE
     t = ctrl.trace["time"].values
-    assert len(t) == ctrl.n_steps + 1
-    np.testing.assert_allclose(np.diff(t).min(), ctrl.dt_min_s, rtol=1e-9)
+    assert len(t) == TRACE_INSIDE * ctrl.n_steps + 1
+    ends = t[::TRACE_INSIDE]
+    np.testing.assert_allclose(np.diff(ends).min(), ctrl.dt_min_s, rtol=1e-9)
     np.testing.assert_allclose(t[-1], ctrl.t_stop_s, rtol=1e-12)
+    np.testing.assert_allclose(np.diff(t).reshape(-1, TRACE_INSIDE),
+                               np.repeat(np.diff(ends)[:, None] / TRACE_INSIDE, TRACE_INSIDE, 1),
+                               rtol=1e-6)
+    # the records inside the steps lie on the solution: a fine fixed step's trace there
+    fine = penrisk.simulate(penrisk.Impact(MML, MARS_DEM, 50.0, solver=penrisk.Solver(dt_s=1e-6)))
+    tf = fine.trace["time"].values
+    for q, tol in (("z_m", 2e-5), ("payload_g", 0.01 * ctrl.payload_peak_g)):
+        want = np.interp(t, tf, fine.trace[q].values)
+        assert np.abs(ctrl.trace[q].values - want).max() <= tol, q
 
 
 def test_solver_settings_are_checked():
@@ -257,3 +268,57 @@ def test_a_stop_inside_a_step_ends_the_impact_there():
     assert got["t_stop_s"][0] == pytest.approx(ref["t_stop_s"][0], abs=1e-4)
     assert got["nose_peak_g"][0] == pytest.approx(ref["nose_peak_g"][0], rel=0.01)
     assert got["payload_peak_g"][0] == pytest.approx(ref["payload_peak_g"][0], rel=0.01)
+
+
+# ---- the Lawson step (docs/model/numerics.md, "The limiter's oscillation, integrated exactly")
+
+def test_lawson_turns_are_the_oscillators_flow():
+    """The rotation's series against libm's cos and sin, at the stages' times, over every
+    turn a step may take (and free flight, w = 0)."""
+    from penrisk.core.kernel import LAWSON_TURN_MAX, lawson_turns
+    for w2 in (0.0, 1.0, 2.45e6, 1.2e8):
+        om = np.sqrt(w2)
+        h_max = LAWSON_TURN_MAX / om if om else 1e-3
+        for h in np.linspace(0.0, h_max, 9)[1:]:
+            got = lawson_turns(w2, h)
+            for (c, s), t in zip(zip(got[0::2], got[1::2]), (h / 2, 3 * h / 4, h)):
+                assert abs(c - np.cos(om * t)) <= 1.5e-15, (w2, h, t)
+                want = np.sin(om * t) / om if om else t
+                assert abs(s - want) <= 1.5e-15 * t, (w2, h, t)
+
+
+def _one_step(exponential, h, c0=1.2e-3):
+    """One step of two bodies in free space (no soil, no gravity) joined by the limiter's
+    elastic range, from rest at the compression ``c0``: the relative motion is
+    ``c0 cos(w t)``, the centre of mass stays put."""
+    from penrisk.core.kernel import rk23_step
+    m_prim, m_pl, k_ll, f_lim = 20.0, 10.0, 1.6e7, 24500.0  # c0 < f_lim / k_ll: elastic
+    m_tot = m_prim + m_pl
+    f_prim = m_prim / m_tot
+    w2 = k_ll * (1.0 / m_prim + 1.0 / m_pl)
+    z0, y0 = -(1.0 - f_prim) * c0, f_prim * c0
+    a1, b1 = k_ll * c0 / m_prim, -k_ll * c0 / m_pl
+    out = rk23_step(z0, 0.0, y0, 0.0, a1, b1, 0.0, 0.0, 0.0, c0, h, np.zeros(len(INPUTS)),
+                    (0, 0, 1), False, 1.0 / m_prim, m_pl, 1.0 / m_pl, 1.0 / m_tot, 0.0,
+                    (0.0, 0.0, 1e7, 0.0, 0.0), 1.0, k_ll, f_lim, 0.1, 50 * k_ll, 0.01, True,
+                    exponential, (w2 if exponential else 0.0, 1.0 / w2, f_prim))
+    om = np.sqrt(w2)
+    c, w = c0 * np.cos(om * h), -c0 * om * np.sin(om * h)
+    exact = (-(1.0 - f_prim) * c, -(1.0 - f_prim) * w, f_prim * c, f_prim * w)
+    return np.array(out[:4]), np.array(exact), np.array(out[10:14]), om
+
+
+@pytest.mark.parametrize("turn", [0.1, 0.5, 1.0])
+def test_a_lawson_step_follows_the_limiters_oscillation_exactly(turn):
+    """On the limiter's linear branch the Lawson step is the oscillator's exact flow, to
+    rounding, and its error estimate says so; the plain tableau misses by RK23's
+    (w h)^4 / 24 (which the step control used to spend its steps on)."""
+    _, _, _, om = _one_step(True, 1e-5)
+    h = turn / om
+    got, exact, err, _ = _one_step(True, h)
+    scale = np.array([1.2e-3, 1.2e-3 * om, 1.2e-3, 1.2e-3 * om])
+    assert np.all(np.abs(got - exact) <= 1e-14 * scale), (got - exact) / scale
+    assert np.all(np.abs(err) <= 1e-14 * scale), err / scale
+    plain, _, plain_err, _ = _one_step(False, h)
+    miss = np.abs(plain - exact) / scale
+    assert miss.max() > 0.1 * turn**4 / 24, miss

@@ -184,14 +184,15 @@ def run_rows(rows: np.ndarray, *, model: Model = BASELINE, t_max_s: float = 2.0,
 def _records_needed(kernel, rows, trace_rows, t_max_s, trace_stride) -> int:
     """Trace records to allocate: ``t_max / dt`` on a fixed step; under step control, where
     the number of steps is not known before, the steps of a first run without a trace (an
-    impact's steps do not depend on whether it is traced)."""
+    impact's steps do not depend on whether it is traced), each recorded at
+    ``kernel.TRACE_INSIDE`` points."""
     n_steps = np.ceil(t_max_s / rows[trace_rows, DT])
     adaptive = rows[trace_rows, DEPTH_TOL] > 0.0
     if adaptive.any():
         picked = np.asarray(trace_rows)[adaptive]
         out = np.empty((len(picked), N_OUTPUTS))
         kernel.run_serial(np.ascontiguousarray(rows[picked]), float(t_max_s), out)
-        n_steps[adaptive] = out[:, O_NSTEPS]
+        n_steps[adaptive] = out[:, O_NSTEPS] * kernel.TRACE_INSIDE
     return int(np.max(n_steps) // trace_stride) + 2
 
 

@@ -122,8 +122,8 @@ not at 8), more and the lanes left idle at the end of a block cost more."""
  S_MERGE, S_STOP, S_DIVERGED, S_EVENT, S_FMS, S_FDD, S_FFR, S_FEFF, S_FLL, S_SNOSE,
  S_NEXT_REC, S_PTOP, S_PBIN, S_PADD, S_H, S_T, S_HLAST, S_HMIN, S_HMAX, S_NREJ,
  S_MISSED, S_YOLD, S_UOLD, S_AOLD, S_BOLD, S_ZMOLD, S_CMOLD, S_RISE_PL, S_RISE_NOSE,
- S_PEAKSTEP, S_BLEND, S_RETRY, S_SW0, S_SW1, S_VN, S_UN) = range(60)
-N_STATE = 60
+ S_PEAKSTEP, S_BLEND, S_RETRY, S_SW0, S_SW1, S_VN, S_UN, S_W2, S_CS) = range(62)
+N_STATE = 62
 # S_H is the step the lane tries next, S_HLAST the one its last accepted step took, S_T
 # its time; S_HMIN / S_HMAX the extremes of the accepted steps, S_NREJ the rejections and
 # S_MISSED a step accepted at the floor H_MIN_S although it missed the tolerances.
@@ -132,22 +132,29 @@ N_STATE = 60
 # S_RISE_PL / S_RISE_NOSE: the signal was rising at the end of the last step.
 # On a soil profile, S_BLEND flags a lane whose next step may come within the failure
 # depth of an interface ahead (:func:`_needs_blend`).
+# S_W2, S_CS: the Lawson frame of the last accepted step (the squared frequency and the
+# compression it turned about, see rk23_step), for the state inside it (_lane_peak_search).
 # S_RETRY flags a step retried to end just past a limiter kink (1), inside the stop's
-# window (2) or at a layer boundary (3), whose length the scalar pass places
+# window (2), at a layer boundary (3) or just past the stop (4), whose length the scalar pass places
 # (:func:`_lane_retry`) from the tried step (left in S_H), the switching function at its
 # ends (S_SW0, S_SW1: the kink's, or the nose's distance to the boundary) and its end
 # velocities (S_VN, S_UN).
 (C_H, C_G, C_RIGID, C_MPRIM, C_MPL, C_DRAG, C_FMS0, C_KS, C_KSER0, C_FRIC,
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
  C_RUNAWAY, C_VPRIM0, C_VPL0, C_ADAPT, C_INV_TOLZ, C_TAU, C_TOLP, C_TMAX, C_IPRIM,
- C_IPL, C_ITOT, C_CEL, C_INV_MRED, C_KW_LL, C_KW_STOP, C_INV_TOLP, C_VBOUND) = range(36)
-N_CONST = 36
+ C_IPL, C_ITOT, C_CEL, C_INV_MRED, C_KW_LL, C_KW_STOP, C_INV_TOLP, C_VBOUND, C_W2_LL,
+ C_W2_STOP, C_INV_W2_LL, C_INV_W2_STOP, C_HCAP_LL, C_HCAP_STOP) = range(42)
+N_CONST = 42
 # C_IPRIM, C_IPL, C_ITOT: the reciprocal masses [1/kg] (a division is the slowest vector
 # operation of a step: 8 cycles for 4 lanes; the step had 17 of them); C_CEL the limiter's
 # elastic range F_lim / k_LL [m]; C_INV_MRED one over the reduced mass of payload and
 # primary [1/kg]; C_KW_LL, C_KW_STOP a limiter stiffness times its natural frequency with
 # that mass [N/(m s)], for the force drift of the step control; C_INV_TOLP 1 / peak_rel_tol;
 # C_VBOUND a bound of the primary's speed [m/s] (on a soil profile, see _profile_pick).
+# C_W2_LL, C_W2_STOP: the squared natural frequency [1/s^2] of the payload on the
+# limiter's elastic range and on the hard stop, with the reduced mass;
+# C_INV_W2_* their reciprocals, C_HCAP_* the longest step the exponential treatment takes
+# there, LAWSON_TURN_MAX / w [s] (see lawson_turns; 0 and inf for a rigid payload).
 
 # ---- step control (rows with depth_tol_m > 0; the model docs, "Steps chosen by accuracy")
 LOCAL_TOL_FRACTION = 0.05
@@ -162,7 +169,8 @@ FORCE_DRIFT = 3.0
 """The limiter force error's drift over the impact is this times ``w tau k |e_c|`` (``w``
 the limiter's natural frequency, ``e_c`` the step's embedded compression error): RK23's
 amplitude error on a linear oscillator per step is ``(w h)^4 / 24``, 2 w h times the
-largest embedded estimate over the phase and about 3 w h times its phase average."""
+largest embedded estimate over the phase and about 3 w h times its phase average.  (Only
+on a step that does not turn: a Lawson step makes no such error, see :func:`rk23_step`.)"""
 H_MIN_S = 1e-8
 """Smallest step the control takes [s]; a step of this size that misses the tolerances is
 accepted and flags ``tolerance_missed``."""
@@ -171,6 +179,15 @@ H_MAX_S = 1e-3
 can only be a coasting phase, and the stop test sees every millisecond."""
 ADAPTIVE_MAX_STEPS = 20_000_000
 """Accepted steps after which an impact under step control gives up (``timed_out``)."""
+STOP_STEP_S = 1e-6
+"""Under step control the impact's end (both bodies stopped moving down) is placed to
+within this [s]: the reference's step (docs/model/numerics.md)."""
+LAWSON_TURN_MAX = 1.0
+"""Under step control the limiter's linear stiffness is integrated exactly (a Lawson
+step, :func:`rk23_step`); a step then turns the payload's oscillation by at most this angle
+``w h`` [rad].  The limiter's kinks are found from the switching functions at a step's two
+ends (and their rates): over a turn this short the oscillation cannot leave and re-enter a
+contact unseen, and the rotation's series converge to rounding in seven terms."""
 
 
 @jit
@@ -375,8 +392,32 @@ def _derivs(z, v, y, u, z_max_hist, c_max_hist, table, at, rigid, inv_prim, m_pl
 
 
 @jit(inline=lane_inline)
-def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv_prim, m_pl,
-          inv_pl, inv_tot, g, soil, body_length, k_ll, f_lim, stroke, k_stop, guard, blend):
+def lawson_turns(w2, h):
+    """The oscillation ``e'' = -w2 e`` over the stages' times ``h/2, 3h/4, h``: the cosine
+    and ``sin(w t) / w`` of each, ``(c2, s2, c3, s3, c4, s4)`` (at ``w2 = 0``: ``1`` and
+    ``t``, free flight).  From the series of ``cos`` and ``sin(x)/x`` at ``w h/4`` (``w h``
+    at most ``LAWSON_TURN_MAX``: seven terms are exact to rounding) and the double- and
+    sum-angle rules, within 1.5e-15 of libm's (``tests/test_step_control.py``); a libm call
+    would take the lane loop off SIMD."""
+    q = 0.25 * h
+    x = w2 * q * q
+    c1 = 1.0 + x * (-1.0 / 2.0 + x * (1.0 / 24.0 + x * (-1.0 / 720.0 + x * (
+        1.0 / 40320.0 + x * (-1.0 / 3628800.0 + x * (1.0 / 479001600.0))))))
+    s1 = q * (1.0 + x * (-1.0 / 6.0 + x * (1.0 / 120.0 + x * (-1.0 / 5040.0 + x * (
+        1.0 / 362880.0 + x * (-1.0 / 39916800.0 + x * (1.0 / 6227020800.0)))))))
+    c2 = 2.0 * c1 * c1 - 1.0
+    s2 = 2.0 * s1 * c1
+    c3 = c2 * c1 - w2 * s2 * s1
+    s3 = s2 * c1 + c2 * s1
+    c4 = 2.0 * c2 * c2 - 1.0
+    s4 = 2.0 * s2 * c2
+    return c2, s2, c3, s3, c4, s4
+
+
+@jit(inline=lane_inline)
+def rk23_step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv_prim, m_pl,
+          inv_pl, inv_tot, g, soil, body_length, k_ll, f_lim, stroke, k_stop, guard, blend,
+          exponential, lawson):
     """One Bogacki-Shampine 3(2) step, FSAL: ``(a1, b1)`` are the derivatives at its start
     and ``(p1, q1)`` the soil and limiter powers there [W].
 
@@ -388,12 +429,54 @@ def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv_pri
     ``soil`` is ``(drag_b, f_ms0, k_s, k_ser0, fric_c)`` of :func:`_derivs` (one argument:
     a call of more than 30 is compiled by Python as a call with ``*args``, which numba's
     inliner does not take).
+
+    ``exponential`` (a constant of the caller: the step-controlled lane loops) makes it a
+    Lawson step (Lawson 1967; Minchev & Wright 2005, section 3): the same tableau applied
+    in the frame that turns with the payload's oscillation on the limiter, so that the
+    limiter's linear stiffness is integrated exactly and the step is limited by what
+    changes the oscillation, not by the oscillation itself.  ``lawson = (w2, inv_w2,
+    f_prim)``: the squared natural frequency of the limiter's branch at the step's start
+    (0 where the force does not grow with the compression: lifted off, crushing, or a
+    rigid payload), its reciprocal (0 with it), and the primary's share of the mass.  The
+    centre of mass ``(Z, V)`` takes the plain tableau; the compression ``c = y - z`` is
+    measured from the equilibrium ``c_s`` of the step's start (where the relative
+    acceleration ``b - a`` would vanish on that branch), ``e = c - c_s``, and the stages
+    integrate ``xi = R(-t) (e, c')``, ``R(t)`` the oscillation's exact flow (a rotation,
+    :func:`lawson_turns`), whose rate ``R(-t) (0, N)`` carries only what the linear law
+    leaves out, ``N = (b - a) + w2 e``: the soil's pull on the primary, and the kinks'
+    remainder.  Its embedded error is turned by ``R(h)`` to the step's end.  Where ``w2 =
+    0`` the frame is free flight, exact for a constant relative acceleration.
+    (docs/model/numerics.md, "The limiter's oscillation, integrated exactly".)
     """
     drag_b, f_ms0, k_s, k_ser0, fric_c = soil
-    z2 = z + 0.5 * h * v
-    v2 = v + 0.5 * h * a1
-    y2 = y + 0.5 * h * u
-    u2 = u + 0.5 * h * b1
+    if exponential:
+        w2, inv_w2, f_prim = lawson
+        f_pl = 1.0 - f_prim  # (the weights of a mean sum to one: a step of h = 0 is no move)
+        zc = f_prim * z + f_pl * y
+        vc = f_prim * v + f_pl * u
+        ac1 = f_prim * a1 + f_pl * b1
+        c0 = y - z
+        r1 = b1 - a1
+        c_s = (c0 + r1 * inv_w2) if w2 > 0.0 else 0.0
+        e0 = c0 - c_s
+        w0 = u - v
+        n1 = r1 + w2 * e0
+        co2, si2, co3, si3, co4, si4 = lawson_turns(w2, h)
+        xe = e0
+        xw = w0 + 0.5 * h * n1
+        e2 = co2 * xe + si2 * xw
+        w2s = co2 * xw - w2 * si2 * xe
+        zc2 = zc + 0.5 * h * vc
+        vc2 = vc + 0.5 * h * ac1
+        z2 = zc2 - f_pl * (c_s + e2)
+        y2 = zc2 + f_prim * (c_s + e2)
+        v2 = vc2 - f_pl * w2s
+        u2 = vc2 + f_prim * w2s
+    else:
+        z2 = z + 0.5 * h * v
+        v2 = v + 0.5 * h * a1
+        y2 = y + 0.5 * h * u
+        u2 = u + 0.5 * h * b1
     a2, b2, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
         z2, v2, y2, u2, z_max, c_max, table, at, rigid, inv_prim, m_pl, inv_pl, inv_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard, blend)
@@ -401,10 +484,26 @@ def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv_pri
     f_ll2 = fll
     p2 = f_soil2 * v2
     q2 = fll * (u2 - v2)
-    z3 = z + 0.75 * h * v2
-    v3 = v + 0.75 * h * a2
-    y3 = y + 0.75 * h * u2
-    u3 = u + 0.75 * h * b2
+    if exponential:
+        ac2 = f_prim * a2 + f_pl * b2
+        n2 = (b2 - a2) + w2 * e2
+        k2e = -si2 * n2
+        k2w = co2 * n2
+        xe = e0 + 0.75 * h * k2e
+        xw = w0 + 0.75 * h * k2w
+        e3 = co3 * xe + si3 * xw
+        w3s = co3 * xw - w2 * si3 * xe
+        zc3 = zc + 0.75 * h * vc2
+        vc3 = vc + 0.75 * h * ac2
+        z3 = zc3 - f_pl * (c_s + e3)
+        y3 = zc3 + f_prim * (c_s + e3)
+        v3 = vc3 - f_pl * w3s
+        u3 = vc3 + f_prim * w3s
+    else:
+        z3 = z + 0.75 * h * v2
+        v3 = v + 0.75 * h * a2
+        y3 = y + 0.75 * h * u2
+        u3 = u + 0.75 * h * b2
     a3, b3, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
         z3, v3, y3, u3, z_max, c_max, table, at, rigid, inv_prim, m_pl, inv_pl, inv_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard, blend)
@@ -412,20 +511,54 @@ def _step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv_pri
     f_ll3 = fll
     p3 = f_soil3 * v3
     q3 = fll * (u3 - v3)
-    zn = z + h * (2.0 / 9.0 * v + 1.0 / 3.0 * v2 + 4.0 / 9.0 * v3)
-    vn = v + h * (2.0 / 9.0 * a1 + 1.0 / 3.0 * a2 + 4.0 / 9.0 * a3)
-    yn = y + h * (2.0 / 9.0 * u + 1.0 / 3.0 * u2 + 4.0 / 9.0 * u3)
-    un = u + h * (2.0 / 9.0 * b1 + 1.0 / 3.0 * b2 + 4.0 / 9.0 * b3)
+    if exponential:
+        ac3 = f_prim * a3 + f_pl * b3
+        n3 = (b3 - a3) + w2 * e3
+        k3e = -si3 * n3
+        k3w = co3 * n3
+        # (the first stage's rate is (0, n1): R(0) = 1)
+        xe = e0 + h * (1.0 / 3.0 * k2e + 4.0 / 9.0 * k3e)
+        xw = w0 + h * (2.0 / 9.0 * n1 + 1.0 / 3.0 * k2w + 4.0 / 9.0 * k3w)
+        en = co4 * xe + si4 * xw
+        wns = co4 * xw - w2 * si4 * xe
+        zcn = zc + h * (2.0 / 9.0 * vc + 1.0 / 3.0 * vc2 + 4.0 / 9.0 * vc3)
+        vcn = vc + h * (2.0 / 9.0 * ac1 + 1.0 / 3.0 * ac2 + 4.0 / 9.0 * ac3)
+        zn = zcn - f_pl * (c_s + en)
+        yn = zcn + f_prim * (c_s + en)
+        vn = vcn - f_pl * wns
+        un = vcn + f_prim * wns
+    else:
+        zn = z + h * (2.0 / 9.0 * v + 1.0 / 3.0 * v2 + 4.0 / 9.0 * v3)
+        vn = v + h * (2.0 / 9.0 * a1 + 1.0 / 3.0 * a2 + 4.0 / 9.0 * a3)
+        yn = y + h * (2.0 / 9.0 * u + 1.0 / 3.0 * u2 + 4.0 / 9.0 * u3)
+        un = u + h * (2.0 / 9.0 * b1 + 1.0 / 3.0 * b2 + 4.0 / 9.0 * b3)
     w_soil = h * (2.0 / 9.0 * p1 + 1.0 / 3.0 * p2 + 4.0 / 9.0 * p3)
     w_ll = h * (2.0 / 9.0 * q1 + 1.0 / 3.0 * q2 + 4.0 / 9.0 * q3)
     a4, b4, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
         zn, vn, yn, un, z_max, c_max, table, at, rigid, inv_prim, m_pl, inv_pl, inv_tot, g, drag_b,
         f_ms0, k_s, k_ser0, fric_c, body_length, k_ll, f_lim, stroke, k_stop, guard, blend)
     # Embedded 2nd-order solution minus the 3rd-order one, each component (signed).
-    ez = h * (-5.0 / 72.0 * v + 1.0 / 12.0 * v2 + 1.0 / 9.0 * v3 - 1.0 / 8.0 * vn)
-    ev = h * (-5.0 / 72.0 * a1 + 1.0 / 12.0 * a2 + 1.0 / 9.0 * a3 - 1.0 / 8.0 * a4)
-    ey = h * (-5.0 / 72.0 * u + 1.0 / 12.0 * u2 + 1.0 / 9.0 * u3 - 1.0 / 8.0 * un)
-    eu = h * (-5.0 / 72.0 * b1 + 1.0 / 12.0 * b2 + 1.0 / 9.0 * b3 - 1.0 / 8.0 * b4)
+    if exponential:
+        # The centre of mass's, and the turning frame's turned to the step's end.
+        ac4 = f_prim * a4 + f_pl * b4
+        n4 = (b4 - a4) + w2 * en
+        k4e = -si4 * n4
+        k4w = co4 * n4
+        xe = h * (1.0 / 12.0 * k2e + 1.0 / 9.0 * k3e - 1.0 / 8.0 * k4e)
+        xw = h * (-5.0 / 72.0 * n1 + 1.0 / 12.0 * k2w + 1.0 / 9.0 * k3w - 1.0 / 8.0 * k4w)
+        e_c = co4 * xe + si4 * xw
+        e_w = co4 * xw - w2 * si4 * xe
+        e_zc = h * (-5.0 / 72.0 * vc + 1.0 / 12.0 * vc2 + 1.0 / 9.0 * vc3 - 1.0 / 8.0 * vcn)
+        e_vc = h * (-5.0 / 72.0 * ac1 + 1.0 / 12.0 * ac2 + 1.0 / 9.0 * ac3 - 1.0 / 8.0 * ac4)
+        ez = e_zc - f_pl * e_c
+        ey = e_zc + f_prim * e_c
+        ev = e_vc - f_pl * e_w
+        eu = e_vc + f_prim * e_w
+    else:
+        ez = h * (-5.0 / 72.0 * v + 1.0 / 12.0 * v2 + 1.0 / 9.0 * v3 - 1.0 / 8.0 * vn)
+        ev = h * (-5.0 / 72.0 * a1 + 1.0 / 12.0 * a2 + 1.0 / 9.0 * a3 - 1.0 / 8.0 * a4)
+        ey = h * (-5.0 / 72.0 * u + 1.0 / 12.0 * u2 + 1.0 / 9.0 * u3 - 1.0 / 8.0 * un)
+        eu = h * (-5.0 / 72.0 * b1 + 1.0 / 12.0 * b2 + 1.0 / 9.0 * b3 - 1.0 / 8.0 * b4)
     p4 = (fms + fdd + ffr + feff) * vn
     q4 = fll * (un - vn)
     return (zn, vn, yn, un, a4, b4, p4, q4, w_soil, w_ll, ez, ev, ey, eu, fms, fdd, ffr,
@@ -802,6 +935,14 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
     C[C_INV_MRED * W + j] = inv_m_red
     C[C_KW_LL * W + j] = 0.0 if rigid else k_ll * math.sqrt(k_ll * inv_m_red)
     C[C_KW_STOP * W + j] = 0.0 if rigid else k_stop * math.sqrt(k_stop * inv_m_red)
+    w2_ll = 0.0 if rigid else k_ll * inv_m_red
+    w2_stop = 0.0 if rigid else k_stop * inv_m_red
+    C[C_W2_LL * W + j] = w2_ll
+    C[C_W2_STOP * W + j] = w2_stop
+    C[C_INV_W2_LL * W + j] = 1.0 / w2_ll if w2_ll > 0.0 else 0.0
+    C[C_INV_W2_STOP * W + j] = 1.0 / w2_stop if w2_stop > 0.0 else 0.0
+    C[C_HCAP_LL * W + j] = LAWSON_TURN_MAX / math.sqrt(w2_ll) if w2_ll > 0.0 else np.inf
+    C[C_HCAP_STOP * W + j] = LAWSON_TURN_MAX / math.sqrt(w2_stop) if w2_stop > 0.0 else np.inf
     C[C_INV_TOLP * W + j] = 1.0 / peak_tol if adaptive else 0.0
     if PROFILE_LAYERS >= 0:
         C[C_TAU * W + j], C[C_VBOUND * W + j] = _profile_load(rows, i, j, R, t_max)
@@ -823,6 +964,7 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
     S[S_NPEAK * W + j] = (fsoil - fll) * inv_prim_g0
     S[S_SPREV * W + j] = fll * inv_pl_g0
     S[S_DELTA * W + j] = delta
+    S[S_FLL * W + j] = fll
     # A fixed step's extremes and last step are its step; step control tracks its own.
     S[S_H * W + j] = h
     S[S_HLAST * W + j] = h
@@ -949,15 +1091,46 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     z_max = S[S_ZMAX * W + j]
     c_max = S[S_CMAX * W + j]
     rigid = C[C_RIGID * W + j] != 0.0
+    if adaptive:
+        # The limiter's branch at the step's start, for the Lawson step (see rk23_step): its
+        # force grows with the compression on the elastic range (k_LL) and on the hard
+        # stop (k_stop), not while it is lifted off or crushing (loading on the plateau).
+        # On the guard too, but there the turning frame is not used: a payload rattling
+        # between the hard stop and the guard (rock hits), turned on both, drifted from
+        # the reference by 1.25 depth tolerances at 1e-5 m in 300 campaign samples (0.18
+        # without the guard's turning), for reasons not yet found.  (Each constant is
+        # loaded before a select picks it: see the module doc on conditional loads.)
+        c_now = y - z
+        delta_now = S[S_DELTA * W + j]
+        e_now = c_now - delta_now
+        stroke_ = C[C_STROKE * W + j]
+        on_stop = (delta_now >= stroke_) & (e_now > C[C_CEL * W + j])
+        crushing = (c_now >= c_max) & (u > v) & (delta_now > 0.0) & (delta_now < stroke_)
+        seated = (e_now > 0.0) & (not crushing)
+        w2_ll = C[C_W2_LL * W + j]
+        w2_stop = C[C_W2_STOP * W + j]
+        iw2_ll = C[C_INV_W2_LL * W + j]
+        iw2_stop = C[C_INV_W2_STOP * W + j]
+        cap_ll = C[C_HCAP_LL * W + j]
+        cap_stop = C[C_HCAP_STOP * W + j]
+        turning = adapt & (on_stop | seated) & (not rigid)
+        w2 = (w2_stop if on_stop else w2_ll) if turning else 0.0
+        inv_w2 = (iw2_stop if on_stop else iw2_ll) if turning else 0.0
+        cap = cap_stop if on_stop else cap_ll
+        h = cap if (turning & (h > cap)) else h
+        lawson = (w2, inv_w2, C[C_MPRIM * W + j] * C[C_ITOT * W + j])
+    else:
+        turning = False
+        lawson = (0.0, 0.0, 0.0)
     (zn, vn, yn, un, a4, b4, p4, q4, dw_soil, dw_ll, ez, ev, ey, eu, fms, fdd, ffr, feff,
-     fll, delta, bott, f_soil2, f_ll2, f_soil3, f_ll3) = _step(
+     fll, delta, bott, f_soil2, f_ll2, f_soil3, f_ll3) = rk23_step(
         z, v, y, u, S[S_A1 * W + j], S[S_B1 * W + j], S[S_P1 * W + j], S[S_Q1 * W + j],
         z_max, c_max, h, R, (j, 1, W), rigid, C[C_IPRIM * W + j], C[C_MPL * W + j],
         C[C_IPL * W + j], C[C_ITOT * W + j], C[C_G * W + j],
         (C[C_DRAG * W + j], C[C_FMS0 * W + j], C[C_KS * W + j], C[C_KSER0 * W + j],
          C[C_FRIC * W + j]),
         C[C_LBODY * W + j], C[C_KLL * W + j], C[C_FLIM * W + j], C[C_STROKE * W + j],
-        C[C_KSTOP * W + j], C[C_GUARD * W + j], blend)
+        C[C_KSTOP * W + j], C[C_GUARD * W + j], blend, adaptive, lawson)
     inv_pl = C[C_INV_PL * W + j]
     inv_prim = C[C_INV_PRIM * W + j]
     fsoil = fms + fdd + ffr + feff
@@ -997,10 +1170,15 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     n1 = inv_pl if pl_live else 0.0
     d1 = larger(peak_old, 0.25 * f_lim * inv_pl)
     n2 = inv_prim if nose_live else 0.0
-    d2 = larger(nose_old, 1e-300)
+    # (No nose peak is weighed below 1 g: a pointed nose meets the ground with no load at
+    # all, and a peak of 0 would weigh the rounding of the first step's error as a miss.)
+    d2 = larger(nose_old, 1.0)
     first = n1 * d2 >= n2 * d1
     w_peak = (n1 if first else n2) / (d1 if first else d2)
     e_force = FORCE_DRIFT * k_w * abs(ey - ez) * tau * w_peak * C[C_INV_TOLP * W + j]
+    # A Lawson step integrates the linear branch it starts on exactly: no amplitude error
+    # of RK23's to drift; what its embedded estimate measures is in e_pos.
+    e_force = 0.0 if turning else e_force
     # A history turning inside the step: the stages after the turn read the history of the
     # step's start (docs/model/baseline.md), so their force misses the unloading since the
     # turn, k * (peak - now) = k |x''| t^2 / 2, which over the time t since the turn makes a
@@ -1097,9 +1275,19 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     win_b = ((u <= 0.0) & (un > 0.0) & (v > 0.0) & (vn <= 0.0)
              & (v * (un - u) < -u * (v - vn)))
     stop_inside = adapt & (win_a | win_b)
+    # The impact's end before the step's: both stopped at its end, and the later of the
+    # two crossings (on the chords of v and u) more than STOP_STEP_S before it.  The peaks
+    # are those up to the stop, and a payload on its hard stop loads up fast: a step that
+    # turned it by up to a radian past the stop read its end, 13 % above the stop's load.
+    # Such a step is retried to end just past the stop (kind 4).  (Written without the
+    # crossings' divisions: the overshoot of u's is -un h / (u - un).)
+    u_late = (u <= 0.0) | (-un * h > STOP_STEP_S * (u - un))
+    v_late = (v <= 0.0) | (-vn * h > STOP_STEP_S * (v - vn))
+    stop_late = adapt & (vn <= 0.0) & (un <= 0.0) & ((v > 0.0) | (u > 0.0)) & u_late & v_late
     e = larger(larger(larger(e_pos, e_force), e_turn), e_kink)
     at_floor = h <= H_MIN_S
-    within = ((e <= 1.0) | (touched & (h <= H_MIN_S))) & (not iface) & (not stop_inside)
+    within = (((e <= 1.0) | (touched & (h <= H_MIN_S))) & (not iface) & (not stop_inside)
+              & (not stop_late))
     # (A step across a layer boundary is retried whatever its size: a shorter one always
     # exists that ends at the boundary.)
     acc = (not adapt) | within | (at_floor & (not iface))
@@ -1112,8 +1300,9 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         # A step across a layer boundary is retried to end at it (kind 3, also placed
         # there), whatever else it met.
         h_next = h * _step_factor(e)
-        retry = adapt & (not iface) & (stop_inside | ((e_kink > 1.0) & (e_kink >= e)))
-        kind = (2.0 if stop_inside else 1.0) if retry else 0.0
+        retry = adapt & (not iface) & (stop_inside | stop_late
+                                       | ((e_kink > 1.0) & (e_kink >= e)))
+        kind = ((2.0 if stop_inside else (4.0 if stop_late else 1.0)) if retry else 0.0)
         if PROFILE_LAYERS > 0:
             kind = 3.0 if (adapt & iface) else kind
             sw0 = ib0 if iface else sw0
@@ -1161,9 +1350,18 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         S[S_AOLD * W + j] = S[S_A1 * W + j]
         S[S_BOLD * W + j] = S[S_B1 * W + j]
         S[S_ZMOLD * W + j] = z_max
+        S[S_W2 * W + j] = lawson[0]
+        c_s = (y - z) + (S[S_B1 * W + j] - S[S_A1 * W + j]) * lawson[1]  # as in rk23_step
+        S[S_CS * W + j] = c_s if turning else 0.0
         S[S_CMOLD * W + j] = c_max
     # ---- the accepted step
     S[S_WSOIL * W + j] += dw_soil if acc else 0.0
+    if adaptive:
+        # The limiter's work, int F_LL dc: on each branch of its law the force is affine in
+        # the compression (a step ends at a kink), so the trapezoid in c is exact; the
+        # stages' power, which the fixed step sums, oscillates with the payload and is
+        # sampled too coarsely by a Lawson step that turns it by up to a radian.
+        dw_ll = 0.5 * (S[S_FLL * W + j] + fll) * (cn - (y - z))
     S[S_WLL * W + j] += dw_ll if acc else 0.0
     e_max = S[S_ERR * W + j]
     S[S_ERR * W + j] = abs(ez) if (acc & (abs(ez) > e_max)) else e_max
@@ -1244,8 +1442,9 @@ def _lane_retry(S, C, R, j):
     :func:`_advance_lane`): to end just past the limiter kink that made the error, at the
     root of its switching function on the cubic Hermite interpolant (:func:`_crossing`);
     inside the window where both bodies stop, at its middle on the chords of ``v`` and
-    ``u`` (a retry that misses it looks again, within the shorter step); or just short of
-    the layer boundary the step crossed.  The same
+    ``u`` (a retry that misses it looks again, within the shorter step); just past the
+    stop, where the step ended well after it (on the same chords); or just short of the
+    layer boundary the step crossed.  The same
     expressions as the lane loop's, on the same numbers, so the same steps to the bit."""
     W = LANES
     h = S[S_H * W + j]
@@ -1266,6 +1465,11 @@ def _lane_retry(S, C, R, j):
         h_next = 1e-14 if h_next < 1e-14 else h_next
     elif kind == 2.0:
         h_next = h * (0.5 * (v / (v - vn) + u / (u - un)))
+    elif kind == 4.0:
+        # just past the later crossing (one already at or below 0 crossed at the start)
+        th_v = v / (v - vn) if v > 0.0 else 0.0
+        th_u = u / (u - un) if u > 0.0 else 0.0
+        h_next = h * (th_v if th_v > th_u else th_u) + 0.5 * STOP_STEP_S
     else:
         th_kink = _crossing(S[S_SW0 * W + j], S[S_SW1 * W + j], u - v, un - vn, h)
         h_next = h * (1.01 * th_kink)
@@ -1409,16 +1613,17 @@ PEAK_SAMPLES = 8
 
 
 @jit
-def _lane_peak_search(S, C, R, j):
-    """Raise lane ``j``'s payload and nose peaks to the largest signal inside its last step.
+def _inside(S, C, R, j, th):
+    """The state and loads of lane ``j`` at the fraction ``th`` of its last accepted step:
+    ``(z, v, y, u, F_ms, F_dd, F_fr, F_eff, F_LL)``, with the history of the step's start
+    as the stages read it.
 
-    The state inside the step is the cubic Hermite interpolant through its two ends
-    (positions with their velocities, velocities with their accelerations: third-order
-    accurate, like the step); the forces are evaluated on it at ``PEAK_SAMPLES - 1`` inner
-    points, with the history of the step's start as the stages read it.  Sampled so, a
-    smooth peak is missed by ``s'' (h / 16)^2 / 2`` at most, a 64th of what the step
-    ends alone miss; the step control flags the steps that need it (a signal turning from
-    rising to falling that may top the peak so far)."""
+    In the step's Lawson frame (see :func:`rk23_step`): the centre of mass, and the
+    compression's turning-frame coordinates ``xi``, are smooth and take the cubic Hermite
+    interpolant through the step's ends (positions with their velocities, velocities with
+    their accelerations: third-order accurate, like the step); the oscillation is turned
+    in exactly.  (The compression's own interpolant, across a step that turns a payload
+    on its hard stop by up to a radian, overshot the contact's load by up to 13 %.)"""
     W = LANES
     h = S[S_HLAST * W + j]
     z0 = S[S_ZOLD * W + j]
@@ -1433,28 +1638,78 @@ def _lane_peak_search(S, C, R, j):
     u1 = S[S_U * W + j]
     a1 = S[S_A1 * W + j]
     b1 = S[S_B1 * W + j]
+    w2 = S[S_W2 * W + j]
+    c_s = S[S_CS * W + j]
+    f_prim = C[C_MPRIM * W + j] * C[C_ITOT * W + j]
+    f_pl = 1.0 - f_prim  # as in rk23_step
+    zc0, vc0, ac0 = f_prim * z0 + f_pl * y0, f_prim * v0 + f_pl * u0, f_prim * a0 + f_pl * b0
+    zc1, vc1, ac1 = f_prim * z1 + f_pl * y1, f_prim * v1 + f_pl * u1, f_prim * a1 + f_pl * b1
+    e0 = (y0 - z0) - c_s
+    w0 = u0 - v0
+    n0 = (b0 - a0) + w2 * e0
+    e1 = (y1 - z1) - c_s
+    w1 = u1 - v1
+    n1 = (b1 - a1) + w2 * e1
+    om = math.sqrt(w2)
+    co, si = _turn(om, h)
+    # xi at the end is R(-h) (e1, w1), its rate R(-h) (0, n1); at the start (e0, w0), (0, n0)
+    xe1 = co * e1 - si * w1
+    xw1 = co * w1 + w2 * si * e1
+    de1 = -si * n1
+    dw1 = co * n1
+    h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
+    h10 = th * (1.0 - th) * (1.0 - th) * h
+    h01 = th * th * (3.0 - 2.0 * th)
+    h11 = th * th * (th - 1.0) * h
+    zc = h00 * zc0 + h10 * vc0 + h01 * zc1 + h11 * vc1
+    vc = h00 * vc0 + h10 * ac0 + h01 * vc1 + h11 * ac1
+    xe = h00 * e0 + h01 * xe1 + h11 * de1
+    xw = h00 * w0 + h10 * n0 + h01 * xw1 + h11 * dw1
+    cot, sit = _turn(om, th * h)
+    c = c_s + cot * xe + sit * xw
+    w = cot * xw - w2 * sit * xe
+    z, v, y, u = zc - f_pl * c, vc - f_pl * w, zc + f_prim * c, vc + f_prim * w
+    _a, _b, fms, fdd, ffr, feff, fll, _d, _bo = _derivs(
+        z, v, y, u, S[S_ZMOLD * W + j], S[S_CMOLD * W + j], R, (j, 1, W),
+        C[C_RIGID * W + j] != 0.0, C[C_IPRIM * W + j], C[C_MPL * W + j], C[C_IPL * W + j],
+        C[C_ITOT * W + j], C[C_G * W + j], C[C_DRAG * W + j], C[C_FMS0 * W + j],
+        C[C_KS * W + j], C[C_KSER0 * W + j], C[C_FRIC * W + j], C[C_LBODY * W + j],
+        C[C_KLL * W + j], C[C_FLIM * W + j], C[C_STROKE * W + j], C[C_KSTOP * W + j],
+        C[C_GUARD * W + j], True)
+    return z, v, y, u, fms, fdd, ffr, feff, fll
+
+
+@jit
+def _lane_peak_search(S, C, R, j):
+    """Raise lane ``j``'s payload and nose peaks to the largest signal inside its last step.
+
+    The state inside the step is :func:`_inside`'s; the forces are evaluated on it at
+    ``PEAK_SAMPLES - 1`` inner points.  Sampled so, a smooth peak is missed by
+    ``s'' (h / 16)^2 / 2`` at most, a 64th of what the step ends alone miss; the step
+    control flags the steps that need it (a signal turning from rising to falling that
+    may top the peak so far).  (The top of the parabola through the largest sample and its
+    neighbours reads a smooth peak closer, but overshoots one at a layer boundary, where
+    the force jumps: nose peaks 12 % high.)"""
+    W = LANES
     inv_pl = C[C_INV_PL * W + j]
     inv_prim = C[C_INV_PRIM * W + j]
     peak = S[S_PPEAK * W + j]
     nose = S[S_NPEAK * W + j]
     for k in range(1, PEAK_SAMPLES):
-        th = k / PEAK_SAMPLES
-        h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
-        h10 = th * (1.0 - th) * (1.0 - th) * h
-        h01 = th * th * (3.0 - 2.0 * th)
-        h11 = th * th * (th - 1.0) * h
-        _a, _b, fms, fdd, ffr, feff, fll, _d, _bo = _derivs(
-            h00 * z0 + h10 * v0 + h01 * z1 + h11 * v1, h00 * v0 + h10 * a0 + h01 * v1 + h11 * a1,
-            h00 * y0 + h10 * u0 + h01 * y1 + h11 * u1, h00 * u0 + h10 * b0 + h01 * u1 + h11 * b1,
-            S[S_ZMOLD * W + j], S[S_CMOLD * W + j], R, (j, 1, W), C[C_RIGID * W + j] != 0.0,
-            C[C_IPRIM * W + j], C[C_MPL * W + j], C[C_IPL * W + j], C[C_ITOT * W + j],
-            C[C_G * W + j], C[C_DRAG * W + j], C[C_FMS0 * W + j], C[C_KS * W + j], C[C_KSER0 * W + j],
-            C[C_FRIC * W + j], C[C_LBODY * W + j], C[C_KLL * W + j], C[C_FLIM * W + j],
-            C[C_STROKE * W + j], C[C_KSTOP * W + j], C[C_GUARD * W + j], True)
+        _z, _v, _y, _u, fms, fdd, ffr, feff, fll = _inside(S, C, R, j, k / PEAK_SAMPLES)
         peak = max(peak, fll * inv_pl)
         nose = max(nose, (fms + fdd + ffr + feff - fll) * inv_prim)
     S[S_PPEAK * W + j] = peak
     S[S_NPEAK * W + j] = nose
+
+
+@jit
+def _turn(om, t):
+    """``cos(om t)`` and ``sin(om t) / om`` (``t`` at ``om = 0``): the oscillation's flow
+    over ``t`` for the scalar pass (:func:`lawson_turns` is the lane loop's)."""
+    if om == 0.0:
+        return 1.0, t
+    return math.cos(om * t), math.sin(om * t) / om
 
 
 @jit
@@ -1482,6 +1737,23 @@ def _lane_record(trace, k, S, C, j):
             S[S_Y * W + j], S[S_U * W + j], S[S_FMS * W + j], S[S_FDD * W + j],
             S[S_FFR * W + j], S[S_FEFF * W + j], S[S_FLL * W + j], S[S_SPREV * W + j],
             S[S_SNOSE * W + j])
+
+
+TRACE_INSIDE = 4
+"""Under step control a recorded step is recorded at this many points: its end and the
+fractions 1/4, 1/2, 3/4 of it (:func:`_inside`).  A controlled step turns the payload's
+oscillation by up to a radian, and a trace read between its records (the plots, compare's
+and calibrate's series) would otherwise join them by chords: 12 % of the amplitude."""
+
+
+@jit
+def _lane_record_inside(trace, k, S, C, R, j, th):
+    """Trace record ``k`` of lane ``j`` at the fraction ``th`` of its last step."""
+    W = LANES
+    z, v, y, u, fms, fdd, ffr, feff, fll = _inside(S, C, R, j, th)
+    _record(trace, k, _lane_time(S, C, j) - (1.0 - th) * S[S_HLAST * W + j], z, v, y, u,
+            fms, fdd, ffr, feff, fll, fll * C[C_INV_PL * W + j],
+            (fms + fdd + ffr + feff - fll) * C[C_INV_PRIM * W + j])
 
 
 @jit
@@ -1566,6 +1838,12 @@ def _lanes_events(rows, index, t_max, out, trace_slot, traces, trace_stride, tra
                                                S[S_SMID * W + j], S[S_HLAST * W + j])
             if S[S_N * W + j] >= S[S_NEXT_REC * W + j]:
                 S[S_NEXT_REC * W + j] += trace_stride
+                if C[C_ADAPT * W + j] != 0.0:
+                    for q in range(1, TRACE_INSIDE):
+                        if lane_rec[j] < traces.shape[1]:
+                            _lane_record_inside(traces[slot], lane_rec[j], S, C, R, j,
+                                                q / TRACE_INSIDE)
+                            lane_rec[j] += 1
                 if lane_rec[j] < traces.shape[1]:
                     _lane_record(traces[slot], lane_rec[j], S, C, j)
                     lane_rec[j] += 1
