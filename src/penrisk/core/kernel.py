@@ -415,6 +415,18 @@ def lawson_turns(w2, h):
 
 
 @jit(inline=lane_inline)
+def _from_frame(co, si, w2, xe, xw, c_s, zc, vc, f_prim, f_pl):
+    """A Lawson stage's state from its frame (see :func:`rk23_step`): the turning-frame
+    coordinates ``(xe, xw)`` turned by ``(co, si)`` (:func:`lawson_turns`) to the
+    compression's offset ``e`` and rate ``w``, and the two bodies' ``(z, v, y, u)`` from
+    them and the centre of mass ``(zc, vc)``.  Returns ``(e, w, z, v, y, u)``."""
+    e = co * xe + si * xw
+    w = co * xw - w2 * si * xe
+    return (e, w, zc - f_pl * (c_s + e), vc - f_pl * w, zc + f_prim * (c_s + e),
+            vc + f_prim * w)
+
+
+@jit(inline=lane_inline)
 def rk23_step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv_prim, m_pl,
           inv_pl, inv_tot, g, soil, body_length, k_ll, f_lim, stroke, k_stop, guard, blend,
           exponential, lawson):
@@ -462,16 +474,10 @@ def rk23_step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv
         w0 = u - v
         n1 = r1 + w2 * e0
         co2, si2, co3, si3, co4, si4 = lawson_turns(w2, h)
-        xe = e0
-        xw = w0 + 0.5 * h * n1
-        e2 = co2 * xe + si2 * xw
-        w2s = co2 * xw - w2 * si2 * xe
         zc2 = zc + 0.5 * h * vc
         vc2 = vc + 0.5 * h * ac1
-        z2 = zc2 - f_pl * (c_s + e2)
-        y2 = zc2 + f_prim * (c_s + e2)
-        v2 = vc2 - f_pl * w2s
-        u2 = vc2 + f_prim * w2s
+        e2, w2s, z2, v2, y2, u2 = _from_frame(co2, si2, w2, e0, w0 + 0.5 * h * n1, c_s, zc2,
+                                              vc2, f_prim, f_pl)
     else:
         z2 = z + 0.5 * h * v
         v2 = v + 0.5 * h * a1
@@ -489,16 +495,10 @@ def rk23_step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv
         n2 = (b2 - a2) + w2 * e2
         k2e = -si2 * n2
         k2w = co2 * n2
-        xe = e0 + 0.75 * h * k2e
-        xw = w0 + 0.75 * h * k2w
-        e3 = co3 * xe + si3 * xw
-        w3s = co3 * xw - w2 * si3 * xe
         zc3 = zc + 0.75 * h * vc2
         vc3 = vc + 0.75 * h * ac2
-        z3 = zc3 - f_pl * (c_s + e3)
-        y3 = zc3 + f_prim * (c_s + e3)
-        v3 = vc3 - f_pl * w3s
-        u3 = vc3 + f_prim * w3s
+        e3, w3s, z3, v3, y3, u3 = _from_frame(co3, si3, w2, e0 + 0.75 * h * k2e,
+                                              w0 + 0.75 * h * k2w, c_s, zc3, vc3, f_prim, f_pl)
     else:
         z3 = z + 0.75 * h * v2
         v3 = v + 0.75 * h * a2
@@ -517,16 +517,12 @@ def rk23_step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv
         k3e = -si3 * n3
         k3w = co3 * n3
         # (the first stage's rate is (0, n1): R(0) = 1)
-        xe = e0 + h * (1.0 / 3.0 * k2e + 4.0 / 9.0 * k3e)
-        xw = w0 + h * (2.0 / 9.0 * n1 + 1.0 / 3.0 * k2w + 4.0 / 9.0 * k3w)
-        en = co4 * xe + si4 * xw
-        wns = co4 * xw - w2 * si4 * xe
         zcn = zc + h * (2.0 / 9.0 * vc + 1.0 / 3.0 * vc2 + 4.0 / 9.0 * vc3)
         vcn = vc + h * (2.0 / 9.0 * ac1 + 1.0 / 3.0 * ac2 + 4.0 / 9.0 * ac3)
-        zn = zcn - f_pl * (c_s + en)
-        yn = zcn + f_prim * (c_s + en)
-        vn = vcn - f_pl * wns
-        un = vcn + f_prim * wns
+        en, wns, zn, vn, yn, un = _from_frame(
+            co4, si4, w2, e0 + h * (1.0 / 3.0 * k2e + 4.0 / 9.0 * k3e),
+            w0 + h * (2.0 / 9.0 * n1 + 1.0 / 3.0 * k2w + 4.0 / 9.0 * k3w), c_s, zcn, vcn,
+            f_prim, f_pl)
     else:
         zn = z + h * (2.0 / 9.0 * v + 1.0 / 3.0 * v2 + 4.0 / 9.0 * v3)
         vn = v + h * (2.0 / 9.0 * a1 + 1.0 / 3.0 * a2 + 4.0 / 9.0 * a3)
