@@ -185,9 +185,11 @@ within this [s]: the reference's step (docs/model/numerics.md)."""
 LAWSON_TURN_MAX = 1.0
 """Under step control the limiter's linear stiffness is integrated exactly (a Lawson
 step, :func:`rk23_step`); a step then turns the payload's oscillation by at most this angle
-``w h`` [rad].  The limiter's kinks are found from the switching functions at a step's two
-ends (and their rates): over a turn this short the oscillation cannot leave and re-enter a
-contact unseen, and the rotation's series converge to rounding in seven terms."""
+``w h`` [rad] (the hard stop's, once the stroke is used).  The limiter's kinks are found
+from the signs of their switching functions at a step's two ends: a turn this short moves
+the compression by at most 12 % of its swing away from the ends' chord, so a contact that
+began and ended inside one step would be a graze; and the rotation's series converge to
+rounding in seven terms."""
 
 
 @jit
@@ -449,7 +451,8 @@ def rk23_step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv
     changes the oscillation, not by the oscillation itself.  ``lawson = (w2, inv_w2,
     f_prim)``: the squared natural frequency of the limiter's branch at the step's start
     (0 where the force does not grow with the compression: lifted off, crushing, or a
-    rigid payload), its reciprocal (0 with it), and the primary's share of the mass.  The
+    rigid payload; on the guard too, see :func:`_advance_lane`), its reciprocal (0 with
+    it), and the primary's share of the mass.  The
     centre of mass ``(Z, V)`` takes the plain tableau; the compression ``c = y - z`` is
     measured from the equilibrium ``c_s`` of the step's start (where the relative
     acceleration ``b - a`` would vanish on that branch), ``e = c - c_s``, and the stages
@@ -1112,7 +1115,10 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         turning = adapt & (on_stop | seated) & (not rigid)
         w2 = (w2_stop if on_stop else w2_ll) if turning else 0.0
         inv_w2 = (iw2_stop if on_stop else iw2_ll) if turning else 0.0
-        cap = cap_stop if on_stop else cap_ll
+        # (A payload whose stroke is used may reach the hard stop within the step, from
+        # wherever it starts: its step is held to the stop's turn, so that no bounce on it
+        # fits between the step's ends.)
+        cap = cap_stop if (on_stop | (delta_now >= stroke_)) else cap_ll
         h = cap if (turning & (h > cap)) else h
         lawson = (w2, inv_w2, C[C_MPRIM * W + j] * C[C_ITOT * W + j])
     else:
@@ -1354,7 +1360,8 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     S[S_WSOIL * W + j] += dw_soil if acc else 0.0
     if adaptive:
         # The limiter's work, int F_LL dc: on each branch of its law the force is affine in
-        # the compression (a step ends at a kink), so the trapezoid in c is exact; the
+        # the compression, so the trapezoid in c is exact on a step that stays on one (a
+        # step across a kink is retried unless its error there is small); the
         # stages' power, which the fixed step sums, oscillates with the payload and is
         # sampled too coarsely by a Lawson step that turns it by up to a radian.
         dw_ll = 0.5 * (S[S_FLL * W + j] + fll) * (cn - (y - z))
@@ -1827,6 +1834,14 @@ def _lanes_events(rows, index, t_max, out, trace_slot, traces, trace_stride, tra
                     S[S_DEPTH * W + j] = zp
             if S[S_PEAKSTEP * W + j] != 0.0:
                 _lane_peak_search(S, C, R, j)
+            if C[C_ADAPT * W + j] != 0.0 and S[S_N * W + j] >= S[S_NEXT_REC * W + j]:
+                # A recorded controlled step's inside, before a change of strata makes the
+                # step's end read another soil's constants and rates.
+                for q in range(1, TRACE_INSIDE):
+                    if lane_rec[j] < traces.shape[1]:
+                        _lane_record_inside(traces[slot], lane_rec[j], S, C, R, j,
+                                            q / TRACE_INSIDE)
+                        lane_rec[j] += 1
             if PROFILE_LAYERS > 0 and _left_strata(R, j, S[S_Z * W + j]):
                 _lane_restratify(S, C, R, j)
             if S[S_MERGE * W + j] != 0.0:
@@ -1834,12 +1849,6 @@ def _lanes_events(rows, index, t_max, out, trace_slot, traces, trace_stride, tra
                                                S[S_SMID * W + j], S[S_HLAST * W + j])
             if S[S_N * W + j] >= S[S_NEXT_REC * W + j]:
                 S[S_NEXT_REC * W + j] += trace_stride
-                if C[C_ADAPT * W + j] != 0.0:
-                    for q in range(1, TRACE_INSIDE):
-                        if lane_rec[j] < traces.shape[1]:
-                            _lane_record_inside(traces[slot], lane_rec[j], S, C, R, j,
-                                                q / TRACE_INSIDE)
-                            lane_rec[j] += 1
                 if lane_rec[j] < traces.shape[1]:
                     _lane_record(traces[slot], lane_rec[j], S, C, j)
                     lane_rec[j] += 1
