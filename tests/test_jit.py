@@ -66,6 +66,12 @@ def test_the_lane_loops_are_vector_code(loop, layered, llvm_options, capfd):
     # around a scalar load, which LLVM names pred.load (see the kernel's module doc).
     predicated = sorted(set(re.findall(r"^(pred\.load\.if\w*):", fresh.inspect_llvm(sig), re.M)))
     assert not predicated, f"{loop} has conditional loads done lane by lane: {predicated}"
+    if "adaptive" in loop:
+        # What a rejected step keeps is stored whole, as a select times an opaque one (see
+        # the kernel's _kept): LLVM made the plain select a masked store of the accepting
+        # lanes, microcoded on AMD Zen (30 of them: 6-9 % of the Mars campaign's kernel time).
+        masked = fresh.inspect_llvm(sig).count("call void @llvm.masked.store")
+        assert masked == 0, f"{loop} has {masked} masked stores"
     assert llvm_options == [f"-force-vector-width={J.VECTOR_WIDTH}", "-force-vector-width=0"]
     # LLVM's remarks on the loops that a forced width cannot vectorise stay off stderr.
     assert "loop not vectorized" not in capfd.readouterr().err

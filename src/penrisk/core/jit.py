@@ -13,7 +13,8 @@ import sys
 import threading
 from contextlib import contextmanager
 
-from numba import njit
+from numba import njit, types
+from numba.extending import intrinsic
 
 from penrisk.core import inliner
 
@@ -224,3 +225,23 @@ def jit(function=None, **overrides):
     if function is None:
         return lambda f: _dispatcher(f, options)
     return _dispatcher(function, options)
+
+
+@intrinsic
+def select(typingctx, cond, if_true, if_false):
+    """``if_true if cond else if_false`` for floats, as LLVM's ``select`` instruction.
+
+    Both values are computed, and nothing branches.  numba compiles ``a if c else b``
+    to branches that LLVM folds into a select only where it can; a store of such a value
+    can instead be sunk into both branches, which the loop vectoriser then makes two
+    masked stores (see :func:`penrisk.core.kernel._kept`).
+    """
+    if not (isinstance(cond, types.Boolean) and isinstance(if_true, types.Float)
+            and isinstance(if_false, types.Float)):
+        return None
+    sig = types.float64(types.boolean, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.select(args[0], args[1], args[2])
+
+    return sig, codegen

@@ -23,7 +23,10 @@ a scalar load, and the arithmetic feeding the branch goes scalar with it.  Load 
 values first, then select.  (Three such loads in the step control's error terms split
 its pass into branches per lane around 150 scalar instructions, of the 1200 in its vector
 loop: 4-5 % of the Mars campaign's layered rows' time.  ``tests/test_jit.py`` reads the
-lane loops' code for them.)
+lane loops' code for them.)  Under step control, a slot that a rejected step keeps is not
+stored as a select of its own value either (``S[k] = new if acc else S[k]``): LLVM makes
+that a masked store of the accepting lanes, microcoded on AMD Zen; :func:`_kept` stores it
+whole.
 
 This file is also the *template* of every model variant: :mod:`penrisk.effects.registry`
 copies it with the hook block below replaced by the chosen effects, and compiles that copy
@@ -37,7 +40,7 @@ import math
 import numpy as np
 from numba import config as _numba_config, prange
 
-from penrisk.core.jit import jit, lane_inline
+from penrisk.core.jit import jit, lane_inline, select
 
 from penrisk.core.forces import PULSE_BINS
 from penrisk.core.forces import pulse_add as _pulse_add
@@ -143,8 +146,8 @@ N_STATE = 62
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
  C_RUNAWAY, C_VPRIM0, C_VPL0, C_ADAPT, C_INV_TOLZ, C_TAU, C_TOLP, C_TMAX, C_IPRIM,
  C_IPL, C_ITOT, C_CEL, C_INV_MRED, C_KW_LL, C_KW_STOP, C_INV_TOLP, C_VBOUND, C_W2_LL,
- C_W2_STOP, C_INV_W2_LL, C_INV_W2_STOP, C_HCAP_LL, C_HCAP_STOP) = range(42)
-N_CONST = 42
+ C_W2_STOP, C_INV_W2_LL, C_INV_W2_STOP, C_HCAP_LL, C_HCAP_STOP, C_ONE) = range(43)
+N_CONST = 43
 # C_IPRIM, C_IPL, C_ITOT: the reciprocal masses [1/kg] (a division is the slowest vector
 # operation of a step: 8 cycles for 4 lanes; the step had 17 of them); C_CEL the limiter's
 # elastic range F_lim / k_LL [m]; C_INV_MRED one over the reduced mass of payload and
@@ -155,6 +158,7 @@ N_CONST = 42
 # limiter's elastic range and on the hard stop, with the reduced mass;
 # C_INV_W2_* their reciprocals, C_HCAP_* the longest step the exponential treatment takes
 # there, LAWSON_TURN_MAX / w [s] (see lawson_turns; 0 and inf for a rigid payload).
+# C_ONE: 1.0 in every lane, a number LLVM cannot see (see _kept).
 
 # ---- step control (rows with depth_tol_m > 0; the model docs, "Steps chosen by accuracy")
 LOCAL_TOL_FRACTION = 0.05
@@ -943,6 +947,7 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
     C[C_HCAP_LL * W + j] = LAWSON_TURN_MAX / math.sqrt(w2_ll) if w2_ll > 0.0 else np.inf
     C[C_HCAP_STOP * W + j] = LAWSON_TURN_MAX / math.sqrt(w2_stop) if w2_stop > 0.0 else np.inf
     C[C_INV_TOLP * W + j] = 1.0 / peak_tol if adaptive else 0.0
+    C[C_ONE * W + j] = 1.0
     if PROFILE_LAYERS >= 0:
         C[C_TAU * W + j], C[C_VBOUND * W + j] = _profile_load(rows, i, j, R, t_max)
         _profile_pick(R, C, j, 0.0, 0.0, 0.0)
@@ -1090,6 +1095,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     z_max = S[S_ZMAX * W + j]
     c_max = S[S_CMAX * W + j]
     rigid = C[C_RIGID * W + j] != 0.0
+    one = C[C_ONE * W + j]  # (see _kept)
     if adaptive:
         # The limiter's branch at the step's start, for the Lawson step (see rk23_step): its
         # force grows with the compression on the elastic range (k_LL) and on the hard
@@ -1315,16 +1321,16 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         S[S_VN * W + j] = vn
         S[S_UN * W + j] = un
         # (A lane to retry keeps the step it tried, for _lane_retry.)
-        S[S_H * W + j] = (_bounded_step(h_next, h, acc, iface)
-                          if (adapt & (kind == 0.0)) else h)
+        S[S_H * W + j] = _kept(adapt & (kind == 0.0), _bounded_step(h_next, h, acc, iface), h,
+                               one, adaptive)
         S[S_NREJ * W + j] += 0.0 if acc else 1.0
-        S[S_MISSED * W + j] = 1.0 if missed else S[S_MISSED * W + j]
+        S[S_MISSED * W + j] = _kept(missed, 1.0, S[S_MISSED * W + j], one, adaptive)
         S[S_T * W + j] += h if acc else 0.0
-        S[S_HLAST * W + j] = h if acc else S[S_HLAST * W + j]
+        S[S_HLAST * W + j] = _kept(acc, h, S[S_HLAST * W + j], one, adaptive)
         h_lo = S[S_HMIN * W + j]
-        S[S_HMIN * W + j] = h if (acc & (h < h_lo)) else h_lo
+        S[S_HMIN * W + j] = _kept(acc & (h < h_lo), h, h_lo, one, adaptive)
         h_hi = S[S_HMAX * W + j]
-        S[S_HMAX * W + j] = h if (acc & (h > h_hi)) else h_hi
+        S[S_HMAX * W + j] = _kept(acc & (h > h_hi), h, h_hi, one, adaptive)
         # A peak inside the step: the signal turns from rising to falling in it (sampled at
         # the ends and the inner stages) and may top the peak so far (allowing for twice
         # the curvature the samples show); the scalar pass then searches the step.
@@ -1344,9 +1350,10 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         no_near = no_top + 2.0 * abs(no_1 - 2.0 * no_2 + s_nose) + tol_p * no_top >= nose_old
         peak_step = acc & adapt & ((pl_max & pl_near) | (no_max & no_near))
         S[S_PEAKSTEP * W + j] = 1.0 if peak_step else 0.0
-        S[S_RISE_PL * W + j] = (1.0 if s_pl > pl_3 else 0.0) if acc else S[S_RISE_PL * W + j]
-        S[S_RISE_NOSE * W + j] = ((1.0 if s_nose > no_3 else 0.0) if acc
-                                  else S[S_RISE_NOSE * W + j])
+        S[S_RISE_PL * W + j] = _kept(acc, 1.0 if s_pl > pl_3 else 0.0, S[S_RISE_PL * W + j],
+                                     one, adaptive)
+        S[S_RISE_NOSE * W + j] = _kept(acc, 1.0 if s_nose > no_3 else 0.0,
+                                       S[S_RISE_NOSE * W + j], one, adaptive)
         S[S_YOLD * W + j] = y
         S[S_UOLD * W + j] = u
         S[S_AOLD * W + j] = S[S_A1 * W + j]
@@ -1367,7 +1374,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         dw_ll = 0.5 * (S[S_FLL * W + j] + fll) * (cn - (y - z))
     S[S_WLL * W + j] += dw_ll if acc else 0.0
     e_max = S[S_ERR * W + j]
-    S[S_ERR * W + j] = abs(ez) if (acc & (abs(ez) > e_max)) else e_max
+    S[S_ERR * W + j] = _kept(acc & (abs(ez) > e_max), abs(ez), e_max, one, adaptive)
     n = S[S_N * W + j] + (1.0 if acc else 0.0)
     S[S_N * W + j] = n
     runaway = C[C_RUNAWAY * W + j]
@@ -1375,39 +1382,42 @@ def _advance_lane(S, C, R, j, adaptive, blend):
                            & (abs(un) < runaway)))
     turn = acc & (v > 0.0) & (vn <= 0.0)
     depth = S[S_DEPTH * W + j]
-    S[S_DEPTH * W + j] = zn if (acc & (not turn) & (zn > depth)) else depth
+    S[S_DEPTH * W + j] = _kept(acc & (not turn) & (zn > depth), zn, depth, one, adaptive)
     S[S_ZOLD * W + j] = z
     S[S_VOLD * W + j] = v
-    S[S_ZMAX * W + j] = zn if (acc & (zn > z_max)) else z_max
-    S[S_CMAX * W + j] = cn if (acc & (cn > c_max)) else c_max
-    S[S_Z * W + j] = zn if acc else z
-    S[S_V * W + j] = vn if acc else v
-    S[S_Y * W + j] = yn if acc else y
-    S[S_U * W + j] = un if acc else u
-    S[S_A1 * W + j] = a4 if acc else S[S_A1 * W + j]
-    S[S_B1 * W + j] = b4 if acc else S[S_B1 * W + j]
-    S[S_P1 * W + j] = p4 if acc else S[S_P1 * W + j]
-    S[S_Q1 * W + j] = q4 if acc else S[S_Q1 * W + j]
-    S[S_DELTA * W + j] = delta if acc else S[S_DELTA * W + j]
-    S[S_FMS * W + j] = fms if acc else S[S_FMS * W + j]
-    S[S_FDD * W + j] = fdd if acc else S[S_FDD * W + j]
-    S[S_FFR * W + j] = ffr if acc else S[S_FFR * W + j]
-    S[S_FEFF * W + j] = feff if acc else S[S_FEFF * W + j]
-    S[S_FLL * W + j] = fll if acc else S[S_FLL * W + j]
+    S[S_ZMAX * W + j] = _kept(acc & (zn > z_max), zn, z_max, one, adaptive)
+    S[S_CMAX * W + j] = _kept(acc & (cn > c_max), cn, c_max, one, adaptive)
+    S[S_Z * W + j] = _kept(acc, zn, z, one, adaptive)
+    S[S_V * W + j] = _kept(acc, vn, v, one, adaptive)
+    S[S_Y * W + j] = _kept(acc, yn, y, one, adaptive)
+    S[S_U * W + j] = _kept(acc, un, u, one, adaptive)
+    S[S_A1 * W + j] = _kept(acc, a4, S[S_A1 * W + j], one, adaptive)
+    S[S_B1 * W + j] = _kept(acc, b4, S[S_B1 * W + j], one, adaptive)
+    S[S_P1 * W + j] = _kept(acc, p4, S[S_P1 * W + j], one, adaptive)
+    S[S_Q1 * W + j] = _kept(acc, q4, S[S_Q1 * W + j], one, adaptive)
+    S[S_DELTA * W + j] = _kept(acc, delta, S[S_DELTA * W + j], one, adaptive)
+    S[S_FMS * W + j] = _kept(acc, fms, S[S_FMS * W + j], one, adaptive)
+    S[S_FDD * W + j] = _kept(acc, fdd, S[S_FDD * W + j], one, adaptive)
+    S[S_FFR * W + j] = _kept(acc, ffr, S[S_FFR * W + j], one, adaptive)
+    S[S_FEFF * W + j] = _kept(acc, feff, S[S_FEFF * W + j], one, adaptive)
+    S[S_FLL * W + j] = _kept(acc, fll, S[S_FLL * W + j], one, adaptive)
     peak = s_pl if (acc & (s_pl > peak_old)) else peak_old
-    S[S_PPEAK * W + j] = peak
-    S[S_NPEAK * W + j] = s_nose if (acc & (s_nose > nose_old)) else nose_old
-    S[S_SNOSE * W + j] = s_nose if acc else S[S_SNOSE * W + j]
-    S[S_BOTT * W + j] = 1.0 if (acc & bott) else S[S_BOTT * W + j]
+    S[S_PPEAK * W + j] = _kept(acc & (s_pl > peak_old), s_pl, peak_old, one, adaptive)
+    S[S_NPEAK * W + j] = _kept(acc & (s_nose > nose_old), s_nose, nose_old, one, adaptive)
+    S[S_SNOSE * W + j] = _kept(acc, s_nose, S[S_SNOSE * W + j], one, adaptive)
+    S[S_BOTT * W + j] = _kept(acc & bott, 1.0, S[S_BOTT * W + j], one, adaptive)
     s_prev = S[S_SPREV * W + j]
     s_mid = 0.5 * (s_prev + s_pl)
-    S[S_SPREV * W + j] = s_pl if acc else s_prev
+    S[S_SPREV * W + j] = _kept(acc, s_pl, s_prev, one, adaptive)
     S[S_SMID * W + j] = s_mid
     # Pulse width: only levels above half the running peak can matter at the end.
     pulse_on = acc & (s_mid >= 0.5 * peak) & (s_mid > 0.0) & (not diverged)
     top = S[S_PTOP * W + j]
     widen = pulse_on & (s_mid >= top)
-    S[S_PBIN * W + j] = 0.0 if widen else _pulse_bin(s_mid if pulse_on else 0.0, top)
+    if adaptive:  # (a select: numba's branches made two masked stores of it, see _kept)
+        S[S_PBIN * W + j] = select(widen, 0.0, _pulse_bin(s_mid if pulse_on else 0.0, top))
+    else:
+        S[S_PBIN * W + j] = 0.0 if widen else _pulse_bin(s_mid if pulse_on else 0.0, top)
     S[S_PADD * W + j] = h if (pulse_on & (not widen)) else 0.0
     stopped = acc & (vn <= 0.0) & (un <= 0.0)
     timed_out = acc & ((n >= C[C_NMAX * W + j]) | (adapt & (S[S_T * W + j] >= C[C_TMAX * W + j])))
@@ -1426,6 +1436,29 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         S[S_BLEND * W + j] = 1.0 if _needs_blend(S, C, R, j, adaptive) else 0.0
     S[S_EVENT * W + j] = 1.0 if event else 0.0
     return event
+
+
+@jit(inline=lane_inline)
+def _kept(take_new, new, old, one, adaptive):
+    """What a lane stores into a slot that holds ``old``: ``new`` if ``take_new``.
+
+    Under step control (``adaptive``) the pick is multiplied by ``one``, the lane's
+    ``C_ONE``: the same number to the bit (``x * 1.0`` is ``x`` for every double but a
+    signalling NaN, which no arithmetic makes), but one that LLVM cannot prove the slot
+    holds already.  Without it, LLVM turns the store of a select whose other arm is the
+    slot's own value into a *masked store* of the lanes that take ``new``
+    (``vmaskmovpd``), which is microcoded on AMD Zen: the 30 such stores of the
+    controlled lane loop cost it 6-9 % of the Mars campaign's kernel time.  Times ``one``
+    they are plain vector stores, if the pick is LLVM's ``select`` instruction
+    (:func:`penrisk.core.jit.select`): from numba's branches for ``new if take_new else
+    old``, LLVM sank the product and the store into both arms, and made two masked
+    stores of them.  (``old`` must be loaded whatever ``take_new``, as the caller's
+    argument is: see the module doc on conditional loads.)  The fixed-step loop stores
+    the select as before.
+    """
+    if adaptive:
+        return select(take_new, new, old) * one
+    return new if take_new else old
 
 
 @jit(inline=lane_inline)
