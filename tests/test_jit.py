@@ -70,8 +70,10 @@ def test_the_lane_loops_are_vector_code(loop, layered, llvm_options, capfd):
         # What a rejected step keeps is stored whole, as a select times an opaque one (see
         # the kernel's _kept): LLVM made the plain select a masked store of the accepting
         # lanes, microcoded on AMD Zen (30 of them: 6-9 % of the Mars campaign's kernel time).
+        # The layered loop keeps one pair, the pulse bin's (a statement the fixed-step loop
+        # shares: written otherwise, it changed that loop's machine code).
         masked = fresh.inspect_llvm(sig).count("call void @llvm.masked.store")
-        assert masked == 0, f"{loop} has {masked} masked stores"
+        assert masked <= (2 if layered else 0), f"{loop} has {masked} masked stores"
     assert llvm_options == [f"-force-vector-width={J.VECTOR_WIDTH}", "-force-vector-width=0"]
     # LLVM's remarks on the loops that a forced width cannot vectorise stay off stderr.
     assert "loop not vectorized" not in capfd.readouterr().err

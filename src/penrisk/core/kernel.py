@@ -1402,10 +1402,14 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     S[S_FEFF * W + j] = _kept(acc, feff, S[S_FEFF * W + j], one, adaptive)
     S[S_FLL * W + j] = _kept(acc, fll, S[S_FLL * W + j], one, adaptive)
     peak = s_pl if (acc & (s_pl > peak_old)) else peak_old
-    S[S_PPEAK * W + j] = _kept(acc & (s_pl > peak_old), s_pl, peak_old, one, adaptive)
+    S[S_PPEAK * W + j] = (_kept(acc & (s_pl > peak_old), s_pl, peak_old, one, adaptive)
+                          if adaptive else peak)
     S[S_NPEAK * W + j] = _kept(acc & (s_nose > nose_old), s_nose, nose_old, one, adaptive)
     S[S_SNOSE * W + j] = _kept(acc, s_nose, S[S_SNOSE * W + j], one, adaptive)
-    S[S_BOTT * W + j] = _kept(acc & bott, 1.0, S[S_BOTT * W + j], one, adaptive)
+    if adaptive:
+        S[S_BOTT * W + j] = _kept(acc & bott, 1.0, S[S_BOTT * W + j], one, adaptive)
+    else:  # (where _kept's argument would load the slot on every step, this loads it only if needed)
+        S[S_BOTT * W + j] = 1.0 if bott else S[S_BOTT * W + j]
     s_prev = S[S_SPREV * W + j]
     s_mid = 0.5 * (s_prev + s_pl)
     S[S_SPREV * W + j] = _kept(acc, s_pl, s_prev, one, adaptive)
@@ -1414,10 +1418,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     pulse_on = acc & (s_mid >= 0.5 * peak) & (s_mid > 0.0) & (not diverged)
     top = S[S_PTOP * W + j]
     widen = pulse_on & (s_mid >= top)
-    if adaptive:  # (a select: numba's branches made two masked stores of it, see _kept)
-        S[S_PBIN * W + j] = select(widen, 0.0, _pulse_bin(s_mid if pulse_on else 0.0, top))
-    else:
-        S[S_PBIN * W + j] = 0.0 if widen else _pulse_bin(s_mid if pulse_on else 0.0, top)
+    S[S_PBIN * W + j] = 0.0 if widen else _pulse_bin(s_mid if pulse_on else 0.0, top)
     S[S_PADD * W + j] = h if (pulse_on & (not widen)) else 0.0
     stopped = acc & (vn <= 0.0) & (un <= 0.0)
     timed_out = acc & ((n >= C[C_NMAX * W + j]) | (adapt & (S[S_T * W + j] >= C[C_TMAX * W + j])))
