@@ -229,7 +229,8 @@ def jit(function=None, **overrides):
 
 @intrinsic
 def select(typingctx, cond, if_true, if_false):
-    """``if_true if cond else if_false`` for floats, as LLVM's ``select`` instruction.
+    """``if_true if cond else if_false`` for float64 values (a float32 is widened), as
+    LLVM's ``select`` instruction.
 
     Both values are computed, and nothing branches.  numba compiles ``a if c else b``
     to branches that LLVM folds into a select only where it can; a store of such a value

@@ -26,7 +26,8 @@ loop: 4-5 % of the Mars campaign's layered rows' time.  ``tests/test_jit.py`` re
 lane loops' code for them.)  Under step control, a slot that a rejected step keeps is not
 stored as a select of its own value either (``S[k] = new if acc else S[k]``): LLVM makes
 that a masked store of the accepting lanes, microcoded on AMD Zen; :func:`_kept` stores it
-whole.
+whole.  (One exception to both, in the fixed-step loop only: ``S_BOTT``'s store, left as it
+was, since written otherwise it changed that loop's machine code.)
 
 This file is also the *template* of every model variant: :mod:`penrisk.effects.registry`
 copies it with the hook block below replaced by the chosen effects, and compiles that copy
@@ -1408,8 +1409,10 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     S[S_SNOSE * W + j] = _kept(acc, s_nose, S[S_SNOSE * W + j], one, adaptive)
     if adaptive:
         S[S_BOTT * W + j] = _kept(acc & bott, 1.0, S[S_BOTT * W + j], one, adaptive)
-    else:  # (where _kept's argument would load the slot on every step, this loads it only if needed)
-        S[S_BOTT * W + j] = 1.0 if bott else S[S_BOTT * W + j]
+    else:
+        # As before (acc is always true here), so that the fixed-step loop's machine code is
+        # unchanged: the one load in an arm of a select that the module doc allows.
+        S[S_BOTT * W + j] = 1.0 if (acc & bott) else S[S_BOTT * W + j]
     s_prev = S[S_SPREV * W + j]
     s_mid = 0.5 * (s_prev + s_pl)
     S[S_SPREV * W + j] = _kept(acc, s_pl, s_prev, one, adaptive)
