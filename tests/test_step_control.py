@@ -290,7 +290,8 @@ def test_lawson_turns_are_the_oscillators_flow():
 def _one_step(exponential, h, c0=1.2e-3):
     """One step of two bodies in free space (no soil, no gravity) joined by the limiter's
     elastic range, from rest at the compression ``c0``: the relative motion is
-    ``c0 cos(w t)``, the centre of mass stays put."""
+    ``c0 cos(w t)``, the centre of mass stays put (the branch's equilibrium, ``c_s`` of
+    rk23_step's ``lawson``, is ``c = 0``: no force at no compression)."""
     from penrisk.core.kernel import rk23_step
     m_prim, m_pl, k_ll, f_lim = 20.0, 10.0, 1.6e7, 24500.0  # c0 < f_lim / k_ll: elastic
     m_tot = m_prim + m_pl
@@ -301,7 +302,7 @@ def _one_step(exponential, h, c0=1.2e-3):
     out = rk23_step(z0, 0.0, y0, 0.0, a1, b1, 0.0, 0.0, 0.0, c0, h, np.zeros(len(INPUTS)),
                     (0, 0, 1), False, 1.0 / m_prim, m_pl, 1.0 / m_pl, 1.0 / m_tot, 0.0,
                     (0.0, 0.0, 1e7, 0.0, 0.0), 1.0, k_ll, f_lim, 0.1, 50 * k_ll, 0.01, True,
-                    exponential, (w2 if exponential else 0.0, 1.0 / w2, f_prim))
+                    exponential, (w2 if exponential else 0.0, 1.0 / w2, f_prim, 0.0))
     om = np.sqrt(w2)
     c, w = c0 * np.cos(om * h), -c0 * om * np.sin(om * h)
     exact = (-(1.0 - f_prim) * c, -(1.0 - f_prim) * w, f_prim * c, f_prim * w)

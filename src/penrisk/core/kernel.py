@@ -454,14 +454,14 @@ def rk23_step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv
     in the frame that turns with the payload's oscillation on the limiter, so that the
     limiter's linear stiffness is integrated exactly and the step is limited by what
     changes the oscillation, not by the oscillation itself.  ``lawson = (w2, inv_w2,
-    f_prim)``: the squared natural frequency of the limiter's branch at the step's start
+    f_prim, c_s)``: the squared natural frequency of the limiter's branch at the step's start
     (0 where the force does not grow with the compression: lifted off, crushing, or a
     rigid payload; on the guard too, see :func:`_advance_lane`), its reciprocal (0 with
-    it), and the primary's share of the mass.  The
-    centre of mass ``(Z, V)`` takes the plain tableau; the compression ``c = y - z`` is
-    measured from the equilibrium ``c_s`` of the step's start (where the relative
-    acceleration ``b - a`` would vanish on that branch), ``e = c - c_s``, and the stages
-    integrate ``xi = R(-t) (e, c')``, ``R(t)`` the oscillation's exact flow (a rotation,
+    it), the primary's share of the mass, and ``c_s``, the branch's equilibrium at the
+    step's start (``c + (b - a) / w2``, where the relative acceleration ``b - a`` would
+    vanish on that branch; 0 with ``w2``).  The centre of mass ``(Z, V)`` takes the
+    plain tableau; the compression ``c = y - z`` is measured from ``c_s``, ``e = c -
+    c_s``, and the stages integrate ``xi = R(-t) (e, c')``, ``R(t)`` the oscillation's exact flow (a rotation,
     :func:`lawson_turns`), whose rate ``R(-t) (0, N)`` carries only what the linear law
     leaves out, ``N = (b - a) + w2 e``: the soil's pull on the primary, and the kinks'
     remainder.  Its embedded error is turned by ``R(h)`` to the step's end.  Where ``w2 =
@@ -470,14 +470,13 @@ def rk23_step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv
     """
     drag_b, f_ms0, k_s, k_ser0, fric_c = soil
     if exponential:
-        w2, inv_w2, f_prim = lawson
+        w2, inv_w2, f_prim, c_s = lawson
         f_pl = 1.0 - f_prim  # (the weights of a mean sum to one: a step of h = 0 is no move)
         zc = f_prim * z + f_pl * y
         vc = f_prim * v + f_pl * u
         ac1 = f_prim * a1 + f_pl * b1
         c0 = y - z
         r1 = b1 - a1
-        c_s = (c0 + r1 * inv_w2) if w2 > 0.0 else 0.0
         e0 = c0 - c_s
         w0 = u - v
         n1 = r1 + w2 * e0
@@ -1127,10 +1126,15 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         # fits between the step's ends.)
         cap = cap_stop if (on_stop | (delta_now >= stroke_)) else cap_ll
         h = cap if (turning & (h > cap)) else h
-        lawson = (w2, inv_w2, C[C_MPRIM * W + j] * C[C_ITOT * W + j])
+        # The branch's equilibrium, about which the step turns the compression (the
+        # stages' frame in rk23_step, and the state inside the step in _inside).
+        a1_now = S[S_A1 * W + j]
+        b1_now = S[S_B1 * W + j]
+        c_s = (c_now + (b1_now - a1_now) * inv_w2) if w2 > 0.0 else 0.0
+        lawson = (w2, inv_w2, C[C_MPRIM * W + j] * C[C_ITOT * W + j], c_s)
     else:
         turning = False
-        lawson = (0.0, 0.0, 0.0)
+        lawson = (0.0, 0.0, 0.0, 0.0)
     (zn, vn, yn, un, a4, b4, p4, q4, dw_soil, dw_ll, ez, ev, ey, eu, fms, fdd, ffr, feff,
      fll, delta, bott, f_soil2, f_ll2, f_soil3, f_ll3) = rk23_step(
         z, v, y, u, S[S_A1 * W + j], S[S_B1 * W + j], S[S_P1 * W + j], S[S_Q1 * W + j],
@@ -1361,8 +1365,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         S[S_BOLD * W + j] = S[S_B1 * W + j]
         S[S_ZMOLD * W + j] = z_max
         S[S_W2 * W + j] = lawson[0]
-        c_s = (y - z) + (S[S_B1 * W + j] - S[S_A1 * W + j]) * lawson[1]  # as in rk23_step
-        S[S_CS * W + j] = c_s if turning else 0.0
+        S[S_CS * W + j] = lawson[3]
         S[S_CMOLD * W + j] = c_max
     # ---- the accepted step
     S[S_WSOIL * W + j] += dw_soil if acc else 0.0
