@@ -308,12 +308,17 @@ def test_notebook_executes(tmp_path):
 def test_querying_a_result_loads_no_scipy_stats():
     """``penrisk query`` and ``report`` read a result: importing the campaign package for
     them must not load scipy.stats (0.75 s of a 2.6 s query), which only a Sobol or LHS
-    design, or an exact interval, needs; nor must sampling a truncated normal."""
+    design, or an exact interval, needs; nor must sampling a truncated normal.  Nor
+    scipy.integrate (0.3 s), which the rock hits' expected count once took its quadrature
+    from, at import and for every terrain with rocks."""
     from conftest import fresh_python
     code = ("import sys\n"
             "import penrisk.cli, penrisk.campaign, penrisk.campaign.query\n"
             "import penrisk.campaign.config, penrisk.campaign.sampling, penrisk.campaign.stats\n"
             "from penrisk.campaign.distributions import Distribution\n"
+            "from penrisk.terrain.rocks import RockField\n"
             "Distribution('truncnormal', {'mean': 0.8, 'sd': 0.2, 'low': 0.3, 'high': 1.6}).ppf([0.5])\n"
-            "print(sorted(m for m in sys.modules if m.startswith('scipy.stats')))\n")
+            "RockField(0.1, 0.2)\n"
+            "print(sorted(m for m in sys.modules\n"
+            "             if m.startswith(('scipy.stats', 'scipy.integrate', 'scipy.optimize'))))\n")
     assert fresh_python(code) == "[]"

@@ -60,6 +60,21 @@ def test_expected_hits_against_numerical_integral(d_min, footprint, k):
         _lambda_trapezoid(d_min, footprint, k), rel=1e-6)
 
 
+@pytest.mark.parametrize("k", [0.005, 0.05, 0.4])
+def test_expected_hits_against_adaptive_quadrature(k):
+    """The closed form in exponential integrals against scipy's quadrature of the defining
+    integral, from the smallest rock counted to rocks 10 m across (where exp(-q D) / D and
+    q E_1(q D) nearly cancel: E_2 is taken directly)."""
+    from scipy import integrate
+    q = 1.79 + 0.152 / k
+    for d_min in np.geomspace(0.05, 10.0, 12):
+        for footprint in (0.0, 0.2, 0.5):
+            def f(x):
+                return 4 * k * q * math.exp(-q * x) / (math.pi * x * x) * math.pi * (footprint + x) ** 2 / 4
+            want, _ = integrate.quad(f, d_min, np.inf, limit=200, epsabs=0.0, epsrel=1e-11)
+            assert expected_hits(d_min, footprint, k) == pytest.approx(want, rel=1e-10, abs=1e-300)
+
+
 def test_expected_hits_closed_form_piece():
     # For a point footprint (d = 0) the integrand is k q exp(-q x): lambda = k exp(-q D).
     k, dmin = 0.1, 0.3

@@ -15,6 +15,10 @@ least ``D_h`` met is
 
     lambda(D_h) = integral_{D_h}^inf n(x) pi (d + x)^2 / 4 dx
 
+which is, with ``E_n`` the exponential integrals (substituting ``x = D_h t``),
+
+    lambda(D_h) = k q [d^2 E_2(q D_h) / D_h + 2 d E_1(q D_h) + exp(-q D_h) / q]
+
 and the chance of meeting at least one is ``1 - exp(-lambda)`` (Poisson).  The largest rock
 met, ``X``, has ``P(X >= x) = 1 - exp(-lambda(x))``, which is how a sample draws its size
 from one uniform number (:meth:`RockField.sample_diameter`).
@@ -26,7 +30,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import integrate
+from scipy import special
 
 ROCK_MIN_DIAMETER_M = 0.05
 """Smallest rock that counts as a hit [m] (a quarter of the probe's diameter): smaller
@@ -55,13 +59,14 @@ def expected_hits(min_diameter_m: float, footprint_m: float, k: float) -> float:
     if k <= 0.0:
         return 0.0
     q = golombek_rapp_q(k)
-
-    def integrand(x):
-        return 4.0 * k * q * math.exp(-q * x) / (math.pi * x * x) * math.pi * (footprint_m + x) ** 2 / 4.0
-
-    value, _ = integrate.quad(integrand, min_diameter_m, np.inf, limit=200, epsabs=0.0,
-                              epsrel=1e-10)
-    return value
+    # The closed form of the module doc, term by term: the integrand n(x) pi (d + x)^2 / 4
+    # is k q exp(-q x) (d^2 / x^2 + 2 d / x + 1).  (E_2 itself, rather than exp(-z) / D -
+    # q E_1(z), which cancels for large z.)  Not scipy.integrate.quad: importing
+    # scipy.integrate cost every command that loads a campaign 0.3 s.
+    z = q * min_diameter_m
+    d = footprint_m
+    return float(k * q * (d * d * special.expn(2, z) / min_diameter_m + 2.0 * d * special.exp1(z)
+                          + math.exp(-z) / q))
 
 
 def hit_probability(min_diameter_m: float, footprint_m: float, k: float) -> float:
