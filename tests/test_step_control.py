@@ -135,8 +135,9 @@ def test_tolerances_are_met_over_the_mars_campaign_samples(depth_tol):
     """The shipped Mars campaign's own samples (four terrains, three soil classes, rock
     hits, bottomed limiters, payloads rattling between the hard stop and the guard, probes
     buried in soft drift), at its tolerances and at the default ones.  Sized to show the
-    hard cases: 3000 samples held the errors to 0.6 and 0.8 of the depth tolerance; at the
-    first LOCAL_TOL_FRACTION (0.1), 3 and 7 of them missed it by up to 10 %."""
+    hard cases: before the Lawson step, at LOCAL_TOL_FRACTION 0.1, 3 and 7 of 3000 samples
+    missed the depth tolerance by up to 10 %; with it, 10 000 samples stay within 0.29 and
+    0.64 of it (on homogeneous ground, at 1e-4 and 1e-5 m)."""
     from penrisk.campaign.config import load_campaign
     from penrisk.campaign.engine import sample_rows
 

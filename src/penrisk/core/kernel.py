@@ -162,14 +162,16 @@ N_CONST = 43
 # C_ONE: 1.0 in every lane, a number LLVM cannot see (see _kept).
 
 # ---- step control (rows with depth_tol_m > 0; the model docs, "Steps chosen by accuracy")
-LOCAL_TOL_FRACTION = 0.05
+LOCAL_TOL_FRACTION = 0.1
 """A step's estimated position error may be this fraction of ``depth_tol_m``: local errors
 of successive steps add up (and a velocity error grows into a depth error) before the
 deepest point; the fraction is set from the global errors measured against dt = 1e-6 s
-(``tests/test_step_control.py``).  At 0.1, probes buried 2 m deep in soft drift (1000-1500
-steps) ended up to 1.1 tolerances short, on 3 of 3000 samples of the Mars campaign at
-1e-4 m and 7 of them at 1e-5 m; at 0.05 the largest error of those 3000 is 0.6 and 0.8
-tolerances (12 % more steps)."""
+(``tests/test_step_control.py``).  On 10 000 samples of the Mars campaign's homogeneous
+ground the largest depth error is 0.29 tolerances at 1e-4 m and 0.64 at 1e-5 m (0.27 and
+0.58 at 0.05, which takes 11-14 % more steps), the largest peak error 0.35 % (0.26 %).
+Before the Lawson step (:func:`rk23_step`) 0.1 was too loose: probes buried 2 m deep in
+soft drift ended up to 1.1 tolerances short, on 3 of 3000 samples at 1e-4 m; they now end
+within 0.13 (1e-4 m) and 0.37 (1e-5 m) of it."""
 FORCE_DRIFT = 3.0
 """The limiter force error's drift over the impact is this times ``w tau k |e_c|`` (``w``
 the limiter's natural frequency, ``e_c`` the step's embedded compression error): RK23's
