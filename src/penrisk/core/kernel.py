@@ -189,6 +189,9 @@ ADAPTIVE_MAX_STEPS = 20_000_000
 STOP_STEP_S = 1e-6
 """Under step control the impact's end (both bodies stopped moving down) is placed to
 within this [s]: the reference's step (docs/model/numerics.md)."""
+GUARD_TURN_FRACTION = 0.125
+"""On the guard a Lawson step turns by at most this fraction of ``LAWSON_TURN_MAX``
+(see :func:`_advance_lane`, where the limiter's branch is picked)."""
 LAWSON_TURN_MAX = 1.0
 """Under step control the limiter's linear stiffness is integrated exactly (a Lawson
 step, :func:`rk23_step`); a step then turns the payload's oscillation by at most this angle
@@ -458,7 +461,7 @@ def rk23_step(z, v, y, u, a1, b1, p1, q1, z_max, c_max, h, table, at, rigid, inv
     changes the oscillation, not by the oscillation itself.  ``lawson = (w2, inv_w2,
     f_prim, c_s)``: the squared natural frequency of the limiter's branch at the step's start
     (0 where the force does not grow with the compression: lifted off, crushing, or a
-    rigid payload; on the guard too, see :func:`_advance_lane`), its reciprocal (0 with
+    rigid payload; the hard stop's on the guard, see :func:`_advance_lane`), its reciprocal (0 with
     it), the primary's share of the mass, and ``c_s``, the branch's equilibrium at the
     step's start (``c + (b - a) / w2``, where the relative acceleration ``b - a`` would
     vanish on that branch; 0 with ``w2``).  The centre of mass ``(Z, V)`` takes the
@@ -1100,12 +1103,15 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     one = C[C_ONE * W + j]  # (see _kept)
     if adaptive:
         # The limiter's branch at the step's start, for the Lawson step (see rk23_step): its
-        # force grows with the compression on the elastic range (k_LL) and on the hard
-        # stop (k_stop), not while it is lifted off or crushing (loading on the plateau).
-        # On the guard too, but there the turning frame is not used: a payload rattling
-        # between the hard stop and the guard (rock hits), turned on both, drifted from
-        # the reference by 1.25 depth tolerances at 1e-5 m in 300 campaign samples (0.18
-        # without the guard's turning), for reasons not yet found.  (Each constant is
+        # force grows with the compression on the elastic range (k_LL), on the hard stop
+        # and on the guard (k_stop both), not while it is lifted off or crushing (loading
+        # on the plateau).  On the guard a step turns by at most GUARD_TURN_FRACTION of
+        # LAWSON_TURN_MAX: a payload rattling between the hard stop and the guard after a
+        # rock hit passes each contact's error on to the next, larger, and with turns of
+        # a radian on the guard the depths of 3000 campaign samples missed 1e-5 m by up to
+        # 2.0 tolerances.  On 10 000 samples, at an eighth: 0.29 and 0.60 tolerances at
+        # 1e-4 and 1e-5 m, as with the guard not turned (0.29, 0.64; its steps of 5 us
+        # took 18-28 % more steps); at a quarter, 0.58 and 0.84.  (Each constant is
         # loaded before a select picks it: see the module doc on conditional loads.)
         c_now = y - z
         delta_now = S[S_DELTA * W + j]
@@ -1120,13 +1126,16 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         iw2_stop = C[C_INV_W2_STOP * W + j]
         cap_ll = C[C_HCAP_LL * W + j]
         cap_stop = C[C_HCAP_STOP * W + j]
-        turning = adapt & (on_stop | seated) & (not rigid)
-        w2 = (w2_stop if on_stop else w2_ll) if turning else 0.0
-        inv_w2 = (iw2_stop if on_stop else iw2_ll) if turning else 0.0
+        on_guard = c_now < -C[C_GUARD * W + j]
+        hard = on_stop | on_guard
+        turning = adapt & (hard | seated) & (not rigid)
+        w2 = (w2_stop if hard else w2_ll) if turning else 0.0
+        inv_w2 = (iw2_stop if hard else iw2_ll) if turning else 0.0
         # (A payload whose stroke is used may reach the hard stop within the step, from
         # wherever it starts: its step is held to the stop's turn, so that no bounce on it
         # fits between the step's ends.)
         cap = cap_stop if (on_stop | (delta_now >= stroke_)) else cap_ll
+        cap = GUARD_TURN_FRACTION * cap_stop if on_guard else cap
         h = cap if (turning & (h > cap)) else h
         # The branch's equilibrium, about which the step turns the compression (the
         # stages' frame in rk23_step, and the state inside the step in _inside).
