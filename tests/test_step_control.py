@@ -137,7 +137,7 @@ def test_tolerances_are_met_over_the_mars_campaign_samples(depth_tol):
     buried in soft drift), at its tolerances and at the default ones.  Sized to show the
     hard cases: before the Lawson step, at LOCAL_TOL_FRACTION 0.1, 3 and 7 of 3000 samples
     missed the depth tolerance by up to 10 %; with it, 10 000 samples stay within 0.29 and
-    0.64 of it (on homogeneous ground, at 1e-4 and 1e-5 m)."""
+    0.60 of it (on homogeneous ground, at 1e-4 and 1e-5 m)."""
     from penrisk.campaign.config import load_campaign
     from penrisk.campaign.engine import sample_rows
 

@@ -168,7 +168,8 @@ of successive steps add up (and a velocity error grows into a depth error) befor
 deepest point; the fraction is set from the global errors measured against dt = 1e-6 s
 (``tests/test_step_control.py``).  On 10 000 samples of the Mars campaign's homogeneous
 ground the largest depth error is 0.29 tolerances at 1e-4 m and 0.64 at 1e-5 m (0.27 and
-0.58 at 0.05, which takes 11-14 % more steps), the largest peak error 0.35 % (0.26 %).
+0.58 at 0.05, which takes 11-14 % more steps), the largest peak error 0.35 % (0.26 %);
+measured with the guard not yet turned (0.29 and 0.60 with it, see GUARD_TURN_FRACTION).
 Before the Lawson step (:func:`rk23_step`) 0.1 was too loose: probes buried 2 m deep in
 soft drift ended up to 1.1 tolerances short, on 3 of 3000 samples at 1e-4 m; they now end
 within 0.13 (1e-4 m) and 0.37 (1e-5 m) of it."""
@@ -1111,7 +1112,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         # a radian on the guard the depths of 3000 campaign samples missed 1e-5 m by up to
         # 2.0 tolerances.  On 10 000 samples, at an eighth: 0.29 and 0.60 tolerances at
         # 1e-4 and 1e-5 m, as with the guard not turned (0.29, 0.64; its steps of 5 us
-        # took 18-28 % more steps); at a quarter, 0.58 and 0.84.  (Each constant is
+        # took 17-27 % more steps); at a quarter, 0.58 and 0.84.  (Each constant is
         # loaded before a select picks it: see the module doc on conditional loads.)
         c_now = y - z
         delta_now = S[S_DELTA * W + j]
