@@ -156,3 +156,24 @@ def test_a_campaign_line_that_falls_is_not_a_pass():
     # the tests' tiny sizes take a falling line as flat (start-up noise)
     assert extrapolate_to_1e6({2_000: 3.0, 10_000: 2.9}, noisy_sizes=True) == (2.9, False)
     assert extrapolate_to_1e6({1_000_000: 43.5}) == (43.5, False)
+
+
+def test_each_campaign_size_is_the_faster_of_interleaved_runs():
+    # The false PASS of fec0013: one slow run of 10^4 samples tilted the line to 10^6 down.
+    # Timed twice, interleaved, the slow spell falls on one run and the faster one is kept.
+    from penrisk.bench.run import extrapolate_to_1e6, timed_rounds
+
+    calls = []
+    cost = {10_000: 3.0, 100_000: 5.0}
+
+    def run(n):
+        calls.append(n)
+        return cost[n] + (2.0 if len(calls) == 1 else 0.0)  # the first run: a busy machine
+
+    rounds = timed_rounds(run, (10_000, 100_000), 2)
+    assert calls == [10_000, 100_000, 10_000, 100_000]
+    assert rounds == {10_000: [5.0, 3.0], 100_000: [5.0, 5.0]}
+    best = {n: min(ts) for n, ts in rounds.items()}
+    # 2 s per 90 000 samples from 5 s at 10^5; the slow run alone would have given 5 s flat
+    t, unreliable = extrapolate_to_1e6(best)
+    assert not unreliable and t == pytest.approx(5.0 + 900_000 * 2.0 / 90_000)

@@ -873,14 +873,25 @@ def extrapolate_to_1e6(times, noisy_sizes=False):
     return t2 + per * (1_000_000 - n2), False
 
 
+def timed_rounds(run, sizes, rounds: int) -> dict:
+    """``{size: [seconds, ...]}``: ``run(size)`` for every size, ``rounds`` times over, the
+    rounds interleaved (``a, b, a, b``), so that a slow spell of the machine falls on one
+    run of each size at most rather than on every run of one."""
+    times = {n: [] for n in sizes}
+    for _ in range(rounds):
+        for n in sizes:
+            times[n].append(run(n))
+    return times
+
+
 def _campaign_1e6(extrapolate, tiny, say):
     """``penrisk run`` of the shipped Mars campaign at 10^6 samples, end to end (a fresh
     process: imports, the kernel from the disk cache, sampling, the runs, the netCDF
-    file).  ``extrapolate``: two smaller runs instead, a line through them taken to 10^6."""
+    file).  ``extrapolate``: two smaller runs instead, a line through them taken to 10^6.
+    Each size is the best of two runs (one on the tests' tiny sizes)."""
     import tempfile
 
     sizes = (2_000, 10_000) if tiny else ((10_000, 100_000) if extrapolate else (1_000_000,))
-    times = {}
     with tempfile.TemporaryDirectory() as tmp:
         def run(n):
             t0 = time.perf_counter()
@@ -896,13 +907,18 @@ def _campaign_1e6(extrapolate, tiny, say):
         # 14.5 s, a false pass.  (The tests' tiny sizes skip it: their first run compiles.)
         if not tiny:
             run(sizes[0] // 10)
-        for n in sizes:
-            times[n] = run(n)
+        # Each size is timed twice, the rounds interleaved, and the faster of its two runs
+        # taken: one slow run of 10^4 samples (another process on the machine for a few
+        # seconds) tilts the line through the two sizes down, and at fec0013 it put the
+        # 10^6 samples at 11.6 s, a false pass, where the campaign took 24-27 s end to end.
+        rounds = timed_rounds(run, sizes, 1 if tiny else 2)
+        times = {n: min(ts) for n, ts in rounds.items()}
     t_1e6, unreliable = extrapolate_to_1e6(times, noisy_sizes=tiny)
     say(f"campaign {CAMPAIGN} at 10^6 samples: {t_1e6:.1f} s"
         + (f" (extrapolated from {', '.join(f'{n}: {t:.1f} s' for n, t in times.items())})"
            if len(sizes) > 1 else ""))
     return {"config": CAMPAIGN, "measured_s": {str(n): t for n, t in times.items()},
+            "rounds_s": {str(n): ts for n, ts in rounds.items()},
             "campaign_1e6_s": t_1e6, "extrapolated": len(sizes) > 1,
             "unreliable": unreliable}
 
@@ -1013,6 +1029,8 @@ def _targets(r) -> list[dict]:
         + ("extrapolated from " + ", ".join(f"{n} samples {t:.1f} s" for n, t in
                                               camp["measured_s"].items())
               if camp["extrapolated"] else "measured")
+        + (" (each the faster of two runs)"
+           if any(len(ts) > 1 for ts in camp["rounds_s"].values()) else "")
         + f"; {sc['mml_campaign']['steps_per_impact']:.0f} steps per impact at its tolerances",
         sections=("step_control",))
     lab = sc["lab"]

@@ -140,10 +140,14 @@ def format_report(r: dict) -> str:
                      f"{d['ns_per_step_tried']:.1f} ns per step tried; errors vs dt 1e-6 s: depth "
                      f"{d['max_depth_error_m']:.1e} m, peaks {d['max_peak_rel_error']:.2%}")
     camp = sc["campaign"]
-    lines.append(f"  campaign {camp['config']} at 10^6 samples: {camp['campaign_1e6_s']:.1f} s end "
-                 "to end" + (" (extrapolated from " + ", ".join(
-                     f"{n}: {t:.1f} s" for n, t in camp["measured_s"].items()) + ")"
-                     if camp["extrapolated"] else ""))
+    line = f"  campaign {camp['config']} at 10^6 samples: {camp['campaign_1e6_s']:.1f} s end to end"
+    if camp["extrapolated"]:
+        line += " (extrapolated from " + ", ".join(
+            f"{n}: {t:.1f} s" for n, t in camp["measured_s"].items()) + ")"
+    if any(len(ts) > 1 for ts in camp["rounds_s"].values()):
+        line += "; each size the faster of " + ", ".join(
+            f"{n}: {' and '.join(f'{t:.1f}' for t in ts)} s" for n, ts in camp["rounds_s"].items())
+    lines.append(line)
     mem = r["memory"]
     lines.append(f"  memory: {mem['bytes_per_impact']:.0f} B per impact, "
                  f"{mem['bytes_for_1e6'] / 2**20:.0f} MiB for 10^6 impacts"
