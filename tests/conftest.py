@@ -123,19 +123,32 @@ def fresh_python(code, timeout=120):
     return done.stdout.strip()
 
 
+def config_with(text, **values):
+    """``text``, a campaign config, with the ``key = value`` line of each key given set to its
+    value (a number, or a string, written quoted), its comment kept.  Fails the test unless
+    each key has exactly one such line: a shipped config whose line changed would otherwise
+    leave a test silently at the shipped size (the chunk size of mml_mars_reference did)."""
+    import re
+
+    for key, value in values.items():
+        new = f'"{value}"' if isinstance(value, str) else repr(value)
+        text, n = re.subn(rf"(?m)^({re.escape(key)} = )[^#\n]*?(\s*(#.*)?)$",
+                          lambda m: m.group(1) + new + m.group(2), text)
+        assert n == 1, f"the config has {n} lines '{key} = ...', not one"
+    return text
+
+
 def small_config(tmp_path, name, samples, extra="", sampler=None):
     """The reference campaign config at ``samples`` samples, in chunks of 1000, written
     under ``tmp_path`` (``extra`` appended, ``sampler`` with 4 replicates), loaded."""
-    import re
-
     from penrisk.campaign import load_campaign
 
     with open(REFERENCE_CONFIG) as f:
         text = f.read()
-    text = re.sub(r"(?m)^samples = \d+", f"samples = {samples}", text)
-    text = re.sub(r"(?m)^chunk_size = \d+", "chunk_size = 1000", text)
-    if sampler:
-        text = re.sub(r'(?m)^sampler = "\w+"', f'sampler = "{sampler}"\nreplicates = 4', text)
+    text = config_with(text, samples=samples, chunk_size=1000)
+    if sampler:  # replicates on the line after, in the [campaign] table
+        text = config_with(text, sampler=sampler).replace(
+            f'sampler = "{sampler}"', f'sampler = "{sampler}"\nreplicates = 4', 1)
     path = tmp_path / f"{name}.toml"
     path.write_text(text + extra)
     return load_campaign(path)

@@ -15,7 +15,7 @@ from penrisk.campaign import CampaignConfigError, ResumeError, load_campaign, ru
 from penrisk.campaign.runner import partial_dir
 
 from cf_check import cf_problems
-from conftest import FULL
+from conftest import FULL, config_with
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "campaigns" / "mml_mars_reference.toml"
@@ -24,10 +24,8 @@ CHUNK = 400
 
 
 def _config(tmp_path, samples=N, chunk=CHUNK, extra="", sampler="random", name="small"):
-    text = REFERENCE.read_text()
-    text = text.replace("samples = 60000", f"samples = {samples}")
-    text = text.replace("chunk_size = 10000", f"chunk_size = {chunk}")
-    text = text.replace('sampler = "random"', f'sampler = "{sampler}"')
+    text = config_with(REFERENCE.read_text(), samples=samples, chunk_size=chunk,
+                       sampler=sampler)
     path = tmp_path / f"{name}.toml"
     path.write_text(text + extra)
     return path

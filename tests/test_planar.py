@@ -19,6 +19,7 @@ from penrisk.planar import PlanarError, PlanarResult, passive_factor, planar_par
 from penrisk.parameters import Layer
 from penrisk.presets import DURICRUST, ICE, LAB, MARS_DEM, MML, WF34
 
+from conftest import config_with
 from oracles import drag_only_depth
 
 RIGID_MML = dc.replace(MML, limiter=None)
@@ -452,9 +453,7 @@ ATTITUDE = Path(__file__).resolve().parents[1] / "campaigns" / "mml_mars_attitud
 
 
 def _attitude_config(tmp_path, samples=120, chunk=60, extra="", replace=()):
-    text = ATTITUDE.read_text()
-    text = text.replace("samples = 60000", f"samples = {samples}")
-    text = text.replace("chunk_size = 2000", f"chunk_size = {chunk}")
+    text = config_with(ATTITUDE.read_text(), samples=samples, chunk_size=chunk)
     for old, new in replace:
         assert old in text
         text = text.replace(old, new)

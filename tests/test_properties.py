@@ -46,7 +46,7 @@ from penrisk.measurements import (
     write_drop_tests,
 )
 
-from conftest import FULL
+from conftest import FULL, config_with
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = 400 if FULL else 50
@@ -156,8 +156,7 @@ rock_abundance = 0.1
 def _small_run_config():
     """The reference campaign as test_campaign_run.py shrinks it."""
     text = (ROOT / "campaigns" / "mml_mars_reference.toml").read_text()
-    return text.replace("samples = 60000", "samples = 96").replace("chunk_size = 10000",
-                                                                  "chunk_size = 48")
+    return config_with(text, samples=96, chunk_size=48)
 
 
 CONFIGS = {p.stem: {"config.toml": p.read_text()} for p in sorted((ROOT / "campaigns").glob("*.toml"))}
