@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import penrisk
-from penrisk.core.layout import DEPTH_TOL, DT, INPUTS, PEAK_TOL
+from penrisk.core.layout import DEPTH_TOL, DT, INPUTS, PEAK_TOL, ROCK_D
 from penrisk.presets import LAB, MARS_DEM, MML, SYAR, WF34
 from penrisk.rows import rows_from_table
 
@@ -155,6 +155,33 @@ def test_tolerances_are_met_over_the_mars_campaign_samples(depth_tol):
                                what=f"mml_mars_reference at {depth_tol} ({group.model!r})")
         bottomed += got["bottomed"].sum()
     assert bottomed > 0.1 * N_CAMPAIGN  # the hard cases are in the sample
+
+
+RATTLING_SAMPLES = (618074, 819458, 834325, 616675, 569750, 213117, 830535, 487347, 799790,
+                    923271, 954848, 239787)
+"""Of the Mars campaign's first 10^6 samples, the rock hits on homogeneous ground whose
+depths were farthest from a 1e-6 s step at 1e-4 m (before USED_STROKE_TOL_SHARE)."""
+
+
+def test_the_campaigns_worst_rattling_rock_hits_meet_the_tolerance():
+    """Rock hits whose bottomed payload rattles between the hard stop and the guard pass
+    each contact's error on to the next.  These are the worst of the 117 000 such samples
+    in the campaign's first 10^6 (rows depend only on the seed and their index): with the
+    full local tolerance on a used stroke, 8 of them missed 1e-4 m by 1.12-1.82 tolerances,
+    unflagged (test_tolerances_are_met_over_the_mars_campaign_samples, at 3000 samples,
+    never met one)."""
+    from penrisk.campaign.config import load_campaign
+    from penrisk.campaign.engine import sample_rows
+
+    cfg = load_campaign(penrisk.campaign.shipped_campaign_path("mml_mars_reference"))
+    rows = []
+    for i in RATTLING_SAMPLES:
+        (group,) = [g for g in sample_rows(cfg, i, i + 1).groups if len(g.rows)]
+        assert group.model.profile_layers is None  # homogeneous ground: the baseline kernel
+        rows.append(group.rows)
+    rows = np.concatenate(rows)
+    got, _ = _assert_met(rows, 1e-4, 0.01, what="rattling rock hits")
+    assert got["bottomed"].all() and (rows[:, ROCK_D] > 0.0).all()
 
 
 EFFECTS = (list(penrisk.effects.LIBRARY) if FULL else ["nose_ogive", "depth_hardening"])

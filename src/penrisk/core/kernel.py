@@ -191,6 +191,13 @@ ADAPTIVE_MAX_STEPS = 20_000_000
 STOP_STEP_S = 1e-6
 """Under step control the impact's end (both bodies stopped moving down) is placed to
 within this [s]: the reference's step (docs/model/numerics.md)."""
+USED_STROKE_TOL_SHARE = 0.5
+"""Once its stroke is used, a step's position error may be this share of what
+LOCAL_TOL_FRACTION allows.  A bottomed payload rattling between the hard stop and the
+guard after a rock hit passes each contact's error on to the next, larger: over the first
+10^6 samples of the Mars campaign, 8 of the 117 000 such impacts on homogeneous ground
+missed 1e-4 m by up to 1.82 tolerances at the full share, none at half of it (the largest
+error 0.73 tolerances), for 2 % more steps on those impacts and 1 % on the campaign."""
 KINK_PAST = 1.01
 """A step shortened to end at a limiter kink foreseen inside it (:func:`_foreseen_kink`)
 ends this many times the kink's time into it: just past, so that the kink falls at its
@@ -1124,7 +1131,8 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     largest of (each at most 1 for the tolerances to hold):
 
     - the embedded position errors ``|e_z|, |e_y|`` and the velocity errors times the
-      impact's time scale ``tau |e_v|, tau |e_u|``, over ``LOCAL_TOL_FRACTION depth_tol``;
+      impact's time scale ``tau |e_v|, tau |e_u|``, over ``LOCAL_TOL_FRACTION depth_tol``
+      (``USED_STROKE_TOL_SHARE`` of it once the stroke is used);
     - the limiter force error ``k |e_y - e_z|`` (``k`` the limiter's stiffness, the hard
       stop's when bottomed or on the guard) over ``peak_rel_tol`` of the larger of the crush
       force and the payload peak so far;
@@ -1223,7 +1231,10 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     nose_old = S[S_NPEAK * W + j]
     # ---- step control: the error ratio (meaningless, and unused, on a fixed step)
     tau = C[C_TAU * W + j]
-    e_pos = larger(larger(abs(ez), abs(ey)), tau * larger(abs(ev), abs(eu))) * C[C_INV_TOLZ * W + j]
+    inv_tol_pos = C[C_INV_TOLZ * W + j]
+    used_stroke = S[S_DELTA * W + j] >= C[C_STROKE * W + j]
+    inv_tol_pos = inv_tol_pos * (1.0 / USED_STROKE_TOL_SHARE) if used_stroke else inv_tol_pos
+    e_pos = larger(larger(abs(ez), abs(ey)), tau * larger(abs(ev), abs(eu))) * inv_tol_pos
     tol_p = C[C_TOLP * W + j]
     # The limiter force error, while it can still move a peak: the payload's until it
     # reaches the crush force (the limiter caps it there unless it bottoms), the nose's
@@ -1300,7 +1311,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     e1 = cn - delta
     c_el = C[C_CEL * W + j]
     guard = C[C_GUARD * W + j]
-    used = S[S_DELTA * W + j] >= C[C_STROKE * W + j]
+    used = used_stroke
     rate = (0.0 if rigid else 0.5 * (abs(cd0) + abs(cd1)) * h * h * inv_m_red * 0.5 * tau
             * C[C_INV_TOLZ * W + j])
     inv_de = 1.0 / (e0 - e1)
