@@ -134,8 +134,12 @@ def test_run_bench_returns_every_required_key(tmp_path):
     for case in ("mml_default", "mml_campaign", "lab"):
         assert sc[case]["steps_per_impact"] < sc[case]["steps_per_impact_fixed"]
         assert sc[case]["max_depth_error_m"] <= sc[case]["depth_tol_m"]
+    # each campaign size was run twice (the second run over the first's file)
+    rounds = sc["campaign"]["rounds_s"]
+    assert len(rounds) == 2 and all(len(ts) == 2 and min(ts) > 0 for ts in rounds.values())
     text = format_report(r)
     assert "PASS" in text or "SHORT" in text
+    assert "each size the faster of" in text
     path = tmp_path / "bench.json"
     write_json(r, path)
     back = json.loads(path.read_text())

@@ -888,15 +888,17 @@ def _campaign_1e6(extrapolate, tiny, say):
     """``penrisk run`` of the shipped Mars campaign at 10^6 samples, end to end (a fresh
     process: imports, the kernel from the disk cache, sampling, the runs, the netCDF
     file).  ``extrapolate``: two smaller runs instead, a line through them taken to 10^6.
-    Each size is the best of two runs (one on the tests' tiny sizes)."""
+    Each size is the best of two runs."""
     import tempfile
 
     sizes = (2_000, 10_000) if tiny else ((10_000, 100_000) if extrapolate else (1_000_000,))
     with tempfile.TemporaryDirectory() as tmp:
         def run(n):
             t0 = time.perf_counter()
+            # (--overwrite: the second round writes where the first did)
             subprocess.run([sys.executable, "-m", "penrisk", "run", CAMPAIGN, "-o",
-                            str(Path(tmp) / f"c{n}.nc"), "--samples", str(n), "--quiet"],
+                            str(Path(tmp) / f"c{n}.nc"), "--samples", str(n), "--quiet",
+                            "--overwrite"],
                            check=True, env=_env(), stdout=subprocess.DEVNULL)
             return time.perf_counter() - t0
 
@@ -911,7 +913,7 @@ def _campaign_1e6(extrapolate, tiny, say):
         # taken: one slow run of 10^4 samples (another process on the machine for a few
         # seconds) tilts the line through the two sizes down, and at fec0013 it put the
         # 10^6 samples at 11.6 s, a false pass, where the campaign took 24-27 s end to end.
-        rounds = timed_rounds(run, sizes, 1 if tiny else 2)
+        rounds = timed_rounds(run, sizes, 2)
         times = {n: min(ts) for n, ts in rounds.items()}
     t_1e6, unreliable = extrapolate_to_1e6(times, noisy_sizes=tiny)
     say(f"campaign {CAMPAIGN} at 10^6 samples: {t_1e6:.1f} s"
