@@ -127,10 +127,13 @@ def config_with(text, **values):
     """``text``, a campaign config, with the ``key = value`` line of each key given set to its
     value (a number, or a string, written quoted), its comment kept.  Fails the test unless
     each key has exactly one such line: a shipped config whose line changed would otherwise
-    leave a test silently at the shipped size (the chunk size of mml_mars_reference did)."""
+    leave a test silently at the shipped size (a chunk size changed once would have)."""
     import re
 
     for key, value in values.items():
+        # (TOML's booleans are not Python's, and a quote inside a string would need escaping)
+        assert isinstance(value, (int, float, str)) and not isinstance(value, bool), value
+        assert '"' not in str(value) and "\\" not in str(value), value
         new = f'"{value}"' if isinstance(value, str) else repr(value)
         text, n = re.subn(rf"(?m)^({re.escape(key)} = )[^#\n]*?(\s*(#.*)?)$",
                           lambda m: m.group(1) + new + m.group(2), text)

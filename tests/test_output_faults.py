@@ -10,7 +10,6 @@ import errno
 import json
 import os
 import pathlib
-import re
 import shutil
 import signal
 import subprocess
@@ -27,14 +26,14 @@ from penrisk.campaign.runner import partial_dir
 from penrisk.cli import main
 from penrisk.errors import InputError, OutputError
 
+from conftest import config_with
+
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "campaigns" / "mml_mars_reference.toml"
 
 
 def _config(tmp_path, samples=200, chunk=100, name="small"):
-    text = REFERENCE.read_text()
-    text = re.sub(r"(?m)^samples = \d+", f"samples = {samples}", text)
-    text = re.sub(r"(?m)^chunk_size = \d+", f"chunk_size = {chunk}", text)
+    text = config_with(REFERENCE.read_text(), samples=samples, chunk_size=chunk)
     path = tmp_path / f"{name}.toml"
     path.write_text(text)
     return path

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import penrisk
-from penrisk.core.layout import DEPTH_TOL, DT, INPUTS, PEAK_TOL, ROCK_D
+from penrisk.core.layout import DEPTH_TOL, DT, INPUTS, PEAK_TOL, ROCK_D, V0
 from penrisk.presets import LAB, MARS_DEM, MML, SYAR, WF34
 from penrisk.rows import rows_from_table
 
@@ -157,10 +157,15 @@ def test_tolerances_are_met_over_the_mars_campaign_samples(depth_tol):
     assert bottomed > 0.1 * N_CAMPAIGN  # the hard cases are in the sample
 
 
-RATTLING_SAMPLES = (618074, 819458, 834325, 616675, 569750, 213117, 830535, 487347, 799790,
-                    923271, 954848, 239787)
+RATTLING_SAMPLES = {  # sample index: (impact speed [m/s], rock diameter [m])
+    618074: (58.7488, 0.2134), 819458: (55.5365, 0.3259), 834325: (48.3106, 0.3521),
+    616675: (57.1507, 0.4428), 569750: (58.9684, 0.3248), 213117: (47.5096, 0.2811),
+    830535: (54.8844, 0.3331), 487347: (57.2531, 0.5185), 799790: (59.3681, 0.3125),
+    923271: (54.7856, 0.4736), 954848: (52.4650, 0.2887), 239787: (57.6876, 0.4914)}
 """Of the Mars campaign's first 10^6 samples, the rock hits on homogeneous ground whose
-depths were farthest from a 1e-6 s step at 1e-4 m (before USED_STROKE_TOL_SHARE)."""
+depths were farthest from a 1e-6 s step at 1e-4 m (before USED_STROKE_TOL_SHARE), with
+what they sampled: a change of the campaign's sampling that picks other impacts must
+find its worst ones again."""
 
 
 def test_the_campaigns_worst_rattling_rock_hits_meet_the_tolerance():
@@ -175,12 +180,14 @@ def test_the_campaigns_worst_rattling_rock_hits_meet_the_tolerance():
 
     cfg = load_campaign(penrisk.campaign.shipped_campaign_path("mml_mars_reference"))
     rows = []
-    for i in RATTLING_SAMPLES:
+    for i, (v0, rock) in RATTLING_SAMPLES.items():
         (group,) = [g for g in sample_rows(cfg, i, i + 1).groups if len(g.rows)]
-        assert group.model.profile_layers is None  # homogeneous ground: the baseline kernel
+        assert group.model.profile_layers is None  # homogeneous ground
+        assert group.rows[0, V0] == pytest.approx(v0, abs=1e-4), i
+        assert group.rows[0, ROCK_D] == pytest.approx(rock, abs=1e-4), i
         rows.append(group.rows)
     rows = np.concatenate(rows)
-    got, _ = _assert_met(rows, 1e-4, 0.01, what="rattling rock hits")
+    got, _ = _assert_met(rows, 1e-4, 0.01, model=group.model, what="rattling rock hits")
     assert got["bottomed"].all() and (rows[:, ROCK_D] > 0.0).all()
 
 

@@ -173,7 +173,8 @@ measured with the guard not yet turned (0.29 and 0.60 with it, see GUARD_TURN_FR
 Before the Lawson step (:func:`rk23_step`) 0.1 was too loose: probes buried 2 m deep in
 soft drift ended up to 1.1 tolerances short, on 3 of 3000 samples at 1e-4 m; they now end
 within 0.13 (1e-4 m) and 0.37 (1e-5 m) of it.  With kinks foreseen (:func:`_foreseen_kink`)
-the largest depth error on those 10 000 samples is 0.22 tolerances at 1e-4 m, 0.58 at 1e-5 m."""
+and USED_STROKE_TOL_SHARE the largest depth error on those 10 000 samples is 0.22
+tolerances at 1e-4 m and 0.38 at 1e-5 m."""
 FORCE_DRIFT = 3.0
 """The limiter force error's drift over the impact is this times ``w tau k |e_c|`` (``w``
 the limiter's natural frequency, ``e_c`` the step's embedded compression error): RK23's
@@ -192,15 +193,17 @@ STOP_STEP_S = 1e-6
 """Under step control the impact's end (both bodies stopped moving down) is placed to
 within this [s]: the reference's step (docs/model/numerics.md)."""
 USED_STROKE_TOL_SHARE = 0.5
-"""Once its stroke is used, a step's position error may be this share of what
+"""Once its stroke is used, a step's embedded position and velocity errors (``e_pos`` in
+:func:`_advance_lane`; not the kink and history-turn terms) may be this share of what
 LOCAL_TOL_FRACTION allows.  A bottomed payload rattling between the hard stop and the
 guard after a rock hit passes each contact's error on to the next, larger: over the first
 10^6 samples of the Mars campaign, 8 of the 117 000 such impacts on homogeneous ground
 missed 1e-4 m by up to 1.82 tolerances at the full share, none at half of it (the largest
-error 0.73 tolerances), for 2 % more steps on those impacts and 1 % on the campaign."""
+error 0.73 tolerances), for 2 % more steps on those impacts, 0.7 % on the campaign's
+homogeneous ground and 2 % on its layered terrains."""
 KINK_PAST = 1.01
-"""A step shortened to end at a limiter kink foreseen inside it (:func:`_foreseen_kink`)
-ends this many times the kink's time into it: just past, so that the kink falls at its
+"""A step ended at a limiter kink, foreseen inside it (:func:`_foreseen_kink`) or retried to
+it (:func:`_lane_retry`), ends this many times the kink's time into it: just past, so that the kink falls at its
 end (where its error, which grows as ``th (1 - th)``, is small), not into the next step."""
 GUARD_TURN_FRACTION = 0.125
 """On the guard a Lawson step turns by at most this fraction of ``LAWSON_TURN_MAX``
@@ -1192,7 +1195,8 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         # A kink that the step would carry with too large an error is foreseen, and the
         # step ends just past it instead of being rejected and retried to it: on the Mars
         # campaign 12 % fewer steps tried on homogeneous ground (5 % layered), and the
-        # largest depth error halved (docs/model/numerics.md).
+        # largest depth error on 10 000 samples 0.22 tolerances, not 0.29
+        # (docs/model/numerics.md).
         k_lin_ = C[C_KLL * W + j]
         k_stop_ = C[C_KSTOP * W + j]
         dk_el = abs(k_stop_ - k_lin_) if (delta_now >= stroke_) else k_lin_
@@ -1202,7 +1206,10 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         th_kink = _foreseen_kink(c_now, e_now, u - v, S[S_B1 * W + j] - S[S_A1 * W + j], h,
                                  C[C_CEL * W + j], C[C_GUARD * W + j], k_lin_, dk_el,
                                  k_stop_, rate_scale)
-        h_kink = h * (KINK_PAST * th_kink)
+        # (Only a kink that ends the step short: the shortened step keeps the turn cap,
+        # H_MAX_S and the reach _needs_blend judged.)
+        th_kink = KINK_PAST * th_kink
+        h_kink = h * th_kink
         h = h_kink if (adapt & (th_kink < 1.0) & (h_kink > H_MIN_S)) else h
         # The branch's equilibrium, about which the step turns the compression (the
         # stages' frame in rk23_step, and the state inside the step in _inside).
@@ -1596,7 +1603,7 @@ def _lane_retry(S, C, R, j):
         h_next = h * (th_v if th_v > th_u else th_u) + 0.5 * STOP_STEP_S
     else:
         th_kink = _crossing(S[S_SW0 * W + j], S[S_SW1 * W + j], u - v, un - vn, h)
-        h_next = h * (1.01 * th_kink)
+        h_next = h * (KINK_PAST * th_kink)
     # Such a step was accepted only at the floor, and never one across a boundary (see
     # acc in _advance_lane).
     accepted = (not iface) and h <= H_MIN_S
