@@ -54,7 +54,7 @@ from numba import prange
 from penrisk.core.forces import (FRICTION_BAND_MPS, PULSE_BINS, bearing_stiffnesses,
                                  drag_force, hermite_peak, limiter_force, pulse_add,
                                  pulse_top, pulse_width, series_stiffness)
-from penrisk.core.jit import jit
+from penrisk.core.jit import jit, lane_inline
 # >>> effect hooks
 # The baseline's neglect variants (penrisk.core.hooks).  A model with effects compiles this
 # file with the block generated for it (penrisk.effects.registry.Model.planar), as it does
@@ -309,23 +309,42 @@ def fill_profile(params, prof, n_layers, phi_base):
             top += thick
 
 
-@jit
+@jit(inline=lane_inline)
 def _embedded(zp, ct, length):
-    if abs(ct) < 1e-12:
-        return (0.0, length) if zp > 0.0 else (0.0, 0.0)
-    root = zp / ct  # where the axis meets the surface
-    if ct > 0.0:
-        if zp <= 0.0:
-            return 0.0, 0.0
-        return 0.0, (root if root < length else length)
-    # the tail is deeper than the nose: embedded beyond the root
-    lo = root if root > 0.0 else 0.0
-    if lo >= length:
-        return 0.0, 0.0
-    return lo, length
+    """The embedded part ``[xa, xb]`` of the axis (distances behind the tip) for the tip
+    at depth ``zp`` and the axis at ``cos theta = ct`` from the normal; ``(0, 0)`` out of
+    the ground.  In select form (penrisk.core.forces): the planar lane loop runs it."""
+    flat = abs(ct) < 1e-12
+    root = zp / ct  # where the axis meets the surface (inf or NaN on a flat axis: unused)
+    # the nose deeper than the tail (ct > 0): embedded up to the root
+    down_hi = root if root < length else length
+    down_hi = down_hi if zp > 0.0 else 0.0
+    # the tail deeper than the nose (ct < 0): embedded beyond the root
+    up_lo = root if root > 0.0 else 0.0
+    up_in = up_lo < length
+    up_lo = up_lo if up_in else 0.0
+    up_hi = length if up_in else 0.0
+    flat_hi = length if zp > 0.0 else 0.0
+    lo = up_lo if ct < 0.0 else 0.0
+    hi = up_hi if ct < 0.0 else down_hi
+    lo = 0.0 if flat else lo
+    hi = flat_hi if flat else hi
+    return lo, hi
 
 
-@jit
+@jit(inline=lane_inline)
+def _side_load(xi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
+    """The side's load per unit length of axis ``q`` [N/m] at ``xi`` behind the tip."""
+    d = zp - xi * ct
+    d = d if d > 0.0 else 0.0
+    w = w0 - xi * om
+    s = w * inv_band
+    s = 1.0 if s > 1.0 else s
+    s = -1.0 if s < -1.0 else s
+    return (c0 + np_rho_gn_d * d) * s + cd_rho_d * w * abs(w)
+
+
+@jit(inline=lane_inline)
 def _side_piece(lo, hi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
     """Two-point Gauss integrals over ``[lo, hi]`` of the side's load ``q`` [N/m], its
     moment arm ``(a - xi) q`` and its magnitude ``|q|``: exact where ``q`` is a polynomial
@@ -333,59 +352,65 @@ def _side_piece(lo, hi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
     ``c0 + np_rho_gn_d d`` at depth ``d`` (``c0 = 0`` on homogeneous ground)."""
     m = 0.5 * (lo + hi)
     h = 0.5 * (hi - lo)
-    q_sum = 0.0
-    mq_sum = 0.0
-    abs_sum = 0.0
-    for sgn in (-1.0, 1.0):
-        xi = m + sgn * _GAUSS * h
-        d = zp - xi * ct
-        d = d if d > 0.0 else 0.0
-        w = w0 - xi * om
-        s = w * inv_band
-        s = 1.0 if s > 1.0 else s
-        s = -1.0 if s < -1.0 else s
-        q = (c0 + np_rho_gn_d * d) * s + cd_rho_d * w * abs(w)
-        q_sum += q
-        mq_sum += (a - xi) * q
-        abs_sum += abs(q)
-    return h * q_sum, h * mq_sum, h * abs_sum
+    xi_m = m - _GAUSS * h
+    xi_p = m + _GAUSS * h
+    q_m = _side_load(xi_m, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
+    q_p = _side_load(xi_p, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
+    return (h * (q_m + q_p), h * ((a - xi_m) * q_m + (a - xi_p) * q_p),
+            h * (abs(q_m) + abs(q_p)))
 
 
-@jit
+@jit(inline=lane_inline)
 def _side(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d):
     """The side's load over ``[xa, xb]`` of the axis, of one width: ``(Q, M, |Q|)``, from
     pieces between the points where the lateral speed ``w = w0 - xi om`` is ``-band``, 0
-    and ``+band`` (on each, the law is one polynomial: :func:`_side_piece`)."""
+    and ``+band`` (on each, the law is one polynomial: :func:`_side_piece`).  In select
+    form: all four pieces are integrated, those outside ``[xa, xb]`` over a length of 0
+    (the planar lane loop runs it)."""
     inv_band = 1.0 / LATERAL_BAND_MPS
-    b0 = xa
-    b1 = xa
-    b2 = xa
-    if om != 0.0:
-        inv_om = 1.0 / om
-        b0 = (w0 + LATERAL_BAND_MPS) * inv_om
-        b1 = w0 * inv_om
-        b2 = (w0 - LATERAL_BAND_MPS) * inv_om
-    # sort the three
-    if b0 > b1:
-        b0, b1 = b1, b0
-    if b1 > b2:
-        b1, b2 = b2, b1
-    if b0 > b1:
-        b0, b1 = b1, b0
-    q_net = 0.0
-    m_net = 0.0
-    q_abs = 0.0
-    lo = xa
-    for b in (b0, b1, b2, xb):
-        hi = b if b < xb else xb
-        if hi > lo:
-            dq, dm, da = _side_piece(lo, hi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d,
-                                     inv_band)
-            q_net += dq
-            m_net += dm
-            q_abs += da
-            lo = hi
-    return q_net, m_net, q_abs
+    turning = om != 0.0
+    inv_om = 1.0 / om  # inf on a body that does not turn: unused
+    b0 = (w0 + LATERAL_BAND_MPS) * inv_om if turning else xa
+    b1 = w0 * inv_om if turning else xa
+    b2 = (w0 - LATERAL_BAND_MPS) * inv_om if turning else xa
+    # sort the three (each swap where the pair is out of order, as a branch would)
+    b0, b1 = _ordered(b0, b1)
+    b1, b2 = _ordered(b1, b2)
+    b0, b1 = _ordered(b0, b1)
+    q0, m0, a0 = _side_span(xa, b0, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
+    q1, m1, a1 = _side_span(_upto(xa, b0, xb), b1, xb, zp, ct, w0, om, a, c0, np_rho_gn_d,
+                            cd_rho_d, inv_band)
+    q2, m2, a2 = _side_span(_upto(_upto(xa, b0, xb), b1, xb), b2, xb, zp, ct, w0, om, a, c0,
+                            np_rho_gn_d, cd_rho_d, inv_band)
+    q3, m3, a3 = _side_span(_upto(_upto(_upto(xa, b0, xb), b1, xb), b2, xb), xb, xb, zp, ct,
+                            w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
+    # summed in the order of the pieces along the axis, from 0 (a piece of length 0 adds 0)
+    return (0.0 + q0 + q1 + q2 + q3, 0.0 + m0 + m1 + m2 + m3, 0.0 + a0 + a1 + a2 + a3)
+
+
+@jit(inline=lane_inline)
+def _ordered(x, y):
+    """``(x, y)`` swapped where ``x > y``."""
+    swap = x > y
+    return (y if swap else x), (x if swap else y)
+
+
+@jit(inline=lane_inline)
+def _upto(lo, b, xb):
+    """Where a piece from ``lo`` toward the breakpoint ``b`` ends on ``[.., xb]``: at ``b``
+    or ``xb``, whichever is first, and never before ``lo``."""
+    hi = b if b < xb else xb
+    return hi if hi > lo else lo
+
+
+@jit(inline=lane_inline)
+def _side_span(lo, b, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
+    """:func:`_side_piece` from ``lo`` to :func:`_upto` ``(lo, b, xb)``; 0 where that is
+    no length."""
+    hi = _upto(lo, b, xb)
+    dq, dm, da = _side_piece(lo, hi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
+    some = hi > lo
+    return (dq if some else 0.0), (dm if some else 0.0), (da if some else 0.0)
 
 
 @jit
@@ -475,9 +500,8 @@ def _soil_load(p, x_c, z_c, vx, vz, st, ct, om, adv, adv_max_hist, f_env_max_his
         axial = f_ms + f_dd + f_fr
         if HAS_EXTRA_FORCE:
             axial += _extra_axial(p, zp, ct, u, adv, adv_max_hist)
-        fx = -axial * st - q_net * ct
-        fz = -axial * ct + q_net * st
-        return fx, fz, -m_net, f_ms, f_dd, f_fr, q_net
+        fx, fz, m_s = in_surface_frame(axial, q_net, m_net, st, ct)
+        return fx, fz, m_s, f_ms, f_dd, f_fr, q_net
     rho = p[P_RHO]
     gn = p[P_GZ]
     diam = p[P_D]
@@ -503,17 +527,13 @@ def _soil_load(p, x_c, z_c, vx, vz, st, ct, om, adv, adv_max_hist, f_env_max_his
         f_unload = f_unload if f_unload > 0.0 else 0.0
         f_ms = k_load * zp if adv >= adv_max_hist else f_unload
     else:
-        f_unload = f_env_max_hist - k_s * (adv_max_hist - adv)
-        f_unload = f_unload if f_unload > 0.0 else 0.0
-        f_ms = k_ser * zp if adv >= adv_max_hist else f_unload
+        f_ms = face_bearing(zp, adv, adv_max_hist, f_env_max_hist, k_s, k_ser)
     f_ms = f_ms if zp > 0.0 else 0.0
     f_dd = drag_force(u, p[P_FACE] * p[P_CD] * rho * (math.pi * r_face * r_face))
     if DRAG_VARIES:
         f_dd *= drag_factor(zp, u, row_values(p, _hook_at()), theta_values(p, _hook_at()))
     # The embedded shaft.
     xa, xb = _embedded(zp, ct, length)
-    # int d dxi over it (d = zp - xi ct); on a vertical axis the baseline's I(z)
-    i_depth = zp * (xb - xa) - 0.5 * ct * (xb * xb - xa * xa)
     # The side: pieces between the points where w = -band, 0, +band.
     q_net = 0.0
     m_net = 0.0
@@ -524,16 +544,45 @@ def _soil_load(p, x_c, z_c, vx, vz, st, ct, om, adv, adv_max_hist, f_env_max_his
         q_net, m_net, q_abs = _side_with_rock(xa, xb, zp, ct, w0, om, a, 0.0, np_rho_gn_d,
                                               cd_rho_d, p[P_ROCK_L], p[P_ROCK_W] / diam,
                                               1.0, 0.0, 0.0, 0.0)
-    s = u * (1.0 / FRICTION_BAND_MPS)
-    s = 1.0 if s > 1.0 else s
-    s = -1.0 if s < -1.0 else s
-    f_fr = (p[P_MU] * p[P_K0] * rho * gn * math.pi * diam * i_depth + p[P_MU] * q_abs) * s
+    f_fr = shaft_friction(zp, ct, u, xa, xb,
+                          p[P_MU] * p[P_K0] * rho * gn * math.pi * diam, p[P_MU] * q_abs)
     axial = f_ms + f_dd + f_fr
     if HAS_EXTRA_FORCE:
         axial += _extra_axial(p, zp, ct, u, adv, adv_max_hist)
-    fx = -axial * st - q_net * ct
-    fz = -axial * ct + q_net * st
-    return fx, fz, -m_net, f_ms, f_dd, f_fr, q_net
+    fx, fz, m_s = in_surface_frame(axial, q_net, m_net, st, ct)
+    return fx, fz, m_s, f_ms, f_dd, f_fr, q_net
+
+
+@jit(inline=lane_inline)
+def face_bearing(zp, adv, adv_max_hist, f_env_max_hist, k_s, k_ser):
+    """The nose face's bearing on homogeneous ground [N], from the tip's depth ``zp`` and
+    the face's advance ``adv`` and history (the baseline's law with the face's advance as
+    its history coordinate, see :func:`_soil_load`); 0 is left to the caller above the
+    ground."""
+    f_unload = f_env_max_hist - k_s * (adv_max_hist - adv)
+    f_unload = f_unload if f_unload > 0.0 else 0.0
+    return k_ser * zp if adv >= adv_max_hist else f_unload
+
+
+@jit(inline=lane_inline)
+def shaft_friction(zp, ct, u, xa, xb, fric_geo, mu_q_abs):
+    """The shaft's axial friction [N] (positive resisting the axial speed ``u``) over the
+    embedded axis ``[xa, xb]``: against the geostatic ``K0 sigma_v`` (``fric_geo = mu K0
+    rho g_n pi D``, times ``int d dxi``, on a vertical axis the baseline's ``I(z)``) and
+    against the side's load (``mu_q_abs = mu int |q| dxi``)."""
+    i_depth = zp * (xb - xa) - 0.5 * ct * (xb * xb - xa * xa)
+    s = u * (1.0 / FRICTION_BAND_MPS)
+    s = 1.0 if s > 1.0 else s
+    s = -1.0 if s < -1.0 else s
+    return (fric_geo * i_depth + mu_q_abs) * s
+
+
+@jit(inline=lane_inline)
+def in_surface_frame(axial, q_net, m_net, st, ct):
+    """The soil's load on the primary in the surface frame, ``(Fx, Fz, M)``, from its
+    axial resistance, the side's net load and its moment about the centre of mass (both
+    positive resisting the motion)."""
+    return -axial * st - q_net * ct, -axial * ct + q_net * st, -m_net
 
 
 @jit
@@ -694,6 +743,37 @@ def _profile_soil_load(p, zp, ct, u, w0, om, a, adv, adv_max_hist, f_env_max_his
     return f_ms, f_dd, (geo + mu_q) * sgn, q_net, m_net
 
 
+@jit(inline=lane_inline)
+def body_rates(fx, fz, m_s, st, ct, vx, vz, om, c, cd, c_max_hist, m2, inv_m1, inv_m2,
+               inv_i1, s0, gx, gz, a, has_ll, k_ll, f_lim, stroke, k_stop, guard):
+    """The primary's and the payload's accelerations under the soil's load ``(fx, fz)``
+    and moment ``m_s`` on the primary, in select form (the planar lane loop runs it):
+    ``(ax, az, alpha, cdd, u, f_ll, n_lat, bottomed, nose_axial)``, see
+    :func:`derivatives`; ``u`` is the nose face's axial speed."""
+    fe = fx * st + fz * ct  # along e
+    fn = fx * ct - fz * st  # along n
+    s = s0 + c              # payload ahead of the primary's centre of mass
+    soft = has_ll > 0.0
+    f_lim_ll, delta, bottomed = limiter_force(c, c_max_hist, k_ll, f_lim, stroke, k_stop,
+                                              guard)
+    # a rigid payload: the force that keeps c'' = 0
+    f_rigid = (s * om * om - fe * inv_m1) / (inv_m1 + inv_m2)
+    f_ll = f_lim_ll if soft else f_rigid
+    bottomed = bottomed & soft
+    # The payload's lateral load: from its rail, so that it turns with the primary.
+    n_lat = m2 * (fn * inv_m1 + 2.0 * cd * om + s * m_s * inv_i1) / (1.0 + m2 * inv_m1 + m2 * s * s * inv_i1)
+    alpha = (m_s - n_lat * s) * inv_i1
+    ae = gx * st + gz * ct + (fe + f_ll) * inv_m1
+    an = gx * ct - gz * st + (fn - n_lat) * inv_m1
+    ax = ae * st + an * ct
+    az = ae * ct - an * st
+    cdd = -f_ll * inv_m2 - (fe + f_ll) * inv_m1 + s * om * om
+    cdd = cdd if soft else 0.0
+    u = (vx + a * om * ct) * st + (vz - a * om * st) * ct  # the face's axial speed
+    nose_axial = -(fe + f_ll) * inv_m1
+    return ax, az, alpha, cdd, u, f_ll, n_lat, bottomed, nose_axial
+
+
 # Inlined into integrate in numba's IR (as _ends is): no arrays are passed per call (the
 # step's end and its last stage share the sine and cosine integrate passes both); 17 %
 # off a planar step on one thread (bench's planar workload, fixed step and step control
@@ -722,29 +802,12 @@ def derivatives(p, y, st, ct, adv_max_hist, f_env_max_hist, c_max_hist):
     inv_i1 = 1.0 / i1
     fx, fz, m_s, f_ms, f_dd, f_fr, q = _soil_load(p, x_c, z_c, vx, vz, st, ct, om, y[8],
                                                   adv_max_hist, f_env_max_hist)
+    ax, az, alpha, cdd, u, f_ll, n_lat, bottomed, nose_axial = body_rates(
+        fx, fz, m_s, st, ct, vx, vz, om, c, cd, c_max_hist, m2, inv_m1, inv_m2, inv_i1,
+        p[P_S0], p[P_GX], p[P_GZ], p[P_A_CG], p[P_HAS_LL], p[P_K_LL], p[P_F_LIM],
+        p[P_STROKE], p[P_K_STOP], p[P_GUARD])
     fe = fx * st + fz * ct  # along e
-    fn = fx * ct - fz * st  # along n
-    s = p[P_S0] + c         # payload ahead of the primary's centre of mass
-    bottomed = False
-    if p[P_HAS_LL] > 0.0:
-        f_ll, delta, bottomed = limiter_force(c, c_max_hist, p[P_K_LL], p[P_F_LIM],
-                                              p[P_STROKE], p[P_K_STOP], p[P_GUARD])
-    else:  # rigid payload: the force that keeps c'' = 0
-        f_ll = (s * om * om - fe * inv_m1) / (inv_m1 + inv_m2)
-    # The payload's lateral load: from its rail, so that it turns with the primary.
-    n_lat = m2 * (fn * inv_m1 + 2.0 * cd * om + s * m_s * inv_i1) / (1.0 + m2 * inv_m1 + m2 * s * s * inv_i1)
-    alpha = (m_s - n_lat * s) * inv_i1
-    ae = p[P_GX] * st + p[P_GZ] * ct + (fe + f_ll) * inv_m1
-    an = p[P_GX] * ct - p[P_GZ] * st + (fn - n_lat) * inv_m1
-    ax = ae * st + an * ct
-    az = ae * ct - an * st
-    cdd = -f_ll * inv_m2 - (fe + f_ll) * inv_m1 + s * om * om
-    if p[P_HAS_LL] <= 0.0:
-        cdd = 0.0
-    a = p[P_A_CG]
-    u = (vx + a * om * ct) * st + (vz - a * om * st) * ct  # the face's axial speed
     dy = (vx, vz, ax, az, om, alpha, cd, cdd, u)
-    nose_axial = -(fe + f_ll) * inv_m1
     # the soil's axial resistance: with an effect's extra force, all of it (-fe)
     f_axial = -fe if HAS_EXTRA_FORCE else f_ms + f_dd + f_fr
     return dy, f_ll, n_lat, alpha, fx, fz, m_s, bottomed, f_axial, nose_axial
@@ -1168,11 +1231,24 @@ def _hermite_state(y0, y1, d0, d1, h, theta, out):
 @jit(inline="always")
 def _turned(s0, c0, d, th):
     """``sin`` and ``cos`` of ``th = theta0 + d`` from those of ``theta0``, for a stage's
-    small turn ``d``: ``sin(d), cos(d)`` by their Taylor series (to ``d^9`` and ``d^10``;
-    the first term left out is below 3e-18 of each while ``|d| <= 0.1``) and the angle
-    addition formula, instead of two libm calls; a larger turn takes them at ``th``."""
-    if abs(d) > 0.1:
+    small turn ``d`` (:func:`small_turn`), instead of two libm calls; a turn larger than
+    :data:`SMALL_TURN_RAD` takes them at ``th``."""
+    if abs(d) > SMALL_TURN_RAD:
         return math.sin(th), math.cos(th)
+    return small_turn(s0, c0, d)
+
+
+SMALL_TURN_RAD = 0.1
+"""The largest turn [rad] that :func:`small_turn` takes: its series' first term left out
+is below 3e-18 of each value there."""
+
+
+@jit(inline=lane_inline)
+def small_turn(s0, c0, d):
+    """``sin`` and ``cos`` of ``theta0 + d`` from those of ``theta0`` (``s0``, ``c0``), for a
+    turn ``|d| <= SMALL_TURN_RAD``: ``sin(d), cos(d)`` by their Taylor series (to ``d^9``
+    and ``d^10``) and the angle addition formula.  Arithmetic alone (no libm call), so
+    the planar lane loop runs it on its lanes."""
     z = d * d
     sd = d * (1.0 - z * (1.0 / 6.0 - z * (1.0 / 120.0 - z * (1.0 / 5040.0 - z * (1.0 / 362880.0)))))
     cd = 1.0 - z * (0.5 - z * (1.0 / 24.0 - z * (1.0 / 720.0 - z * (1.0 / 40320.0
