@@ -145,7 +145,7 @@ ROW_AT = params_width(PROFILE_LAYERS + 1 if PROFILE_LAYERS >= 0 else 0)
 vector goes on with the impact's kernel row (:data:`penrisk.core.layout.INPUTS`, then the
 effects' parameters): what the effect hooks read (:func:`_hook_at`)."""
 # P_K_S, P_K_SER, P_F_MS0: the face's elastic, series and plastic bearing stiffness [N/m], per impact
-# constants that :func:`integrate` derives once (:func:`_with_stiffnesses`) into a copy of
+# constants that :func:`integrate` derives once (:func:`with_stiffnesses`) into a copy of
 # the parameters of N_SLOTS, which the force laws read.
 # P_M1, P_M2: primary and payload mass [kg]; P_I1: the primary's pitch inertia about its
 # centre of mass [kg m^2]; P_A_CG: the primary's centre of mass behind the nose tip [m];
@@ -310,7 +310,7 @@ def fill_profile(params, prof, n_layers, phi_base):
 
 
 @jit(inline=lane_inline)
-def _embedded(zp, ct, length):
+def embedded_span(zp, ct, length):
     """The embedded part ``[xa, xb]`` of the axis (distances behind the tip) for the tip
     at depth ``zp`` and the axis at ``cos theta = ct`` from the normal; ``(0, 0)`` out of
     the ground.  In select form (penrisk.core.forces): the planar lane loop runs it."""
@@ -333,7 +333,7 @@ def _embedded(zp, ct, length):
 
 
 @jit(inline=lane_inline)
-def _side_load(xi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
+def _side_q(xi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
     """The side's load per unit length of axis ``q`` [N/m] at ``xi`` behind the tip."""
     d = zp - xi * ct
     d = d if d > 0.0 else 0.0
@@ -354,14 +354,14 @@ def _side_piece(lo, hi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
     h = 0.5 * (hi - lo)
     xi_m = m - _GAUSS * h
     xi_p = m + _GAUSS * h
-    q_m = _side_load(xi_m, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
-    q_p = _side_load(xi_p, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
+    q_m = _side_q(xi_m, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
+    q_p = _side_q(xi_p, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
     return (h * (q_m + q_p), h * ((a - xi_m) * q_m + (a - xi_p) * q_p),
             h * (abs(q_m) + abs(q_p)))
 
 
 @jit(inline=lane_inline)
-def _side(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d):
+def side_load(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d):
     """The side's load over ``[xa, xb]`` of the axis, of one width: ``(Q, M, |Q|)``, from
     pieces between the points where the lateral speed ``w = w0 - xi om`` is ``-band``, 0
     and ``+band`` (on each, the law is one polynomial: :func:`_side_piece`).  In select
@@ -416,7 +416,7 @@ def _side_span(lo, b, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band
 @jit
 def _side_with_rock(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, rock_l, width_ratio,
                     mu, q_net, m_net, mu_q):
-    """:func:`_side` over ``[xa, xb]`` added to the running sums ``q_net, m_net, mu_q`` (the
+    """:func:`side_load` over ``[xa, xb]`` added to the running sums ``q_net, m_net, mu_q`` (the
     side's load, its moment and ``mu`` times its magnitude), where the part of the axis
     ahead of ``rock_l`` bears over ``width_ratio`` times the body's width: a rock driven
     ahead of the nose bears sideways too, over its own width for its diameter's length of
@@ -424,14 +424,14 @@ def _side_with_rock(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, rock_l
     Each piece is added on its own, as the callers did before this helper held the split."""
     mid = rock_l if rock_l < xb else xb
     if mid > xa:
-        dq, dm, da = _side(xa, mid, zp, ct, w0, om, a, width_ratio * c0,
+        dq, dm, da = side_load(xa, mid, zp, ct, w0, om, a, width_ratio * c0,
                            width_ratio * np_rho_gn_d, width_ratio * cd_rho_d)
         q_net += dq
         m_net += dm
         mu_q += mu * da
         xa = mid
     if xb > xa:
-        dq, dm, da = _side(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d)
+        dq, dm, da = side_load(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d)
         q_net += dq
         m_net += dm
         mu_q += mu * da
@@ -451,12 +451,12 @@ def soil_load(p, x_c, z_c, vx, vz, th, om, adv, adv_max_hist, f_env_max_hist):
     bearing and drag and the axial friction [N] (positive resisting the axial motion), and
     the side's net load ``Q`` [N] (positive resisting motion along ``+n``).
     """
-    return _soil_load(_with_stiffnesses(p), x_c, z_c, vx, vz, math.sin(th), math.cos(th), om,
+    return _soil_load(with_stiffnesses(p), x_c, z_c, vx, vz, math.sin(th), math.cos(th), om,
                       adv, adv_max_hist, f_env_max_hist)
 
 
 @jit
-def _with_stiffnesses(p):
+def with_stiffnesses(p):
     """A copy of the parameters ``p`` (:data:`N_PARAMS`) with the per-impact constants the
     force laws read appended (:data:`N_SLOTS`): the face's bearing stiffnesses, the
     baseline's (:func:`penrisk.core.forces.bearing_stiffnesses`) with gravity's component
@@ -533,7 +533,7 @@ def _soil_load(p, x_c, z_c, vx, vz, st, ct, om, adv, adv_max_hist, f_env_max_his
     if DRAG_VARIES:
         f_dd *= drag_factor(zp, u, row_values(p, _hook_at()), theta_values(p, _hook_at()))
     # The embedded shaft.
-    xa, xb = _embedded(zp, ct, length)
+    xa, xb = embedded_span(zp, ct, length)
     # The side: pieces between the points where w = -band, 0, +band.
     q_net = 0.0
     m_net = 0.0
@@ -698,7 +698,7 @@ def _profile_soil_load(p, zp, ct, u, w0, om, a, adv, adv_max_hist, f_env_max_his
     f_dd = drag_force(u, p[_stratum(p, zp) + T_DB])
     if DRAG_VARIES:
         f_dd *= drag_factor(zp, u, row_values(p, _hook_at()), theta_values(p, _hook_at()))
-    xa, xb = _embedded(zp, ct, length)
+    xa, xb = embedded_span(zp, ct, length)
     geo = 0.0
     q_net = 0.0
     m_net = 0.0
@@ -774,7 +774,7 @@ def body_rates(fx, fz, m_s, st, ct, vx, vz, om, c, cd, c_max_hist, m2, inv_m1, i
     return ax, az, alpha, cdd, u, f_ll, n_lat, bottomed, nose_axial
 
 
-# Inlined into integrate in numba's IR (as _ends is): no arrays are passed per call (the
+# Inlined into integrate in numba's IR (as step_ends is): no arrays are passed per call (the
 # step's end and its last stage share the sine and cosine integrate passes both); 17 %
 # off a planar step on one thread (bench's planar workload, fixed step and step control
 # alike, the results bit-identical).  The soil load stays a call: inlined as well, it took
@@ -783,7 +783,7 @@ def body_rates(fx, fz, m_s, st, ct, vx, vz, om, c, cd, c_max_hist, m2, inv_m1, i
 def derivatives(p, y, st, ct, adv_max_hist, f_env_max_hist, c_max_hist):
     """Rates of the state ``y = (x, z, vx, vz, theta, omega, c, cdot, adv)`` and the loads
     (``adv``: the nose face's advance along the axis, the bearing's history coordinate);
-    ``p`` holds the per-impact constants too (:data:`N_SLOTS`, :func:`_with_stiffnesses`).
+    ``p`` holds the per-impact constants too (:data:`N_SLOTS`, :func:`with_stiffnesses`).
     ``st, ct``: the sine and cosine of the attitude ``theta`` (the caller's: a stage's come
     from its step's start, :func:`_turned`).
 
@@ -821,7 +821,7 @@ def _tip(p, y):
 
 
 @jit
-def _energy(p, y):
+def energy(p, y):
     """Kinetic plus potential energy [J] of primary and payload."""
     m1 = p[P_M1]
     m2 = p[P_M2]
@@ -840,27 +840,25 @@ def _energy(p, y):
 
 
 @jit
-def integrate(params, out, trace, trace_cap):
-    """Integrate one planar impact (Bogacki-Shampine RK23, FSAL) and fill ``out``
-    (:data:`PLANAR_OUTPUTS`); with ``trace_cap > 0``, record every accepted step in
-    ``trace`` (:data:`PLANAR_TRACE`) up to ``trace_cap`` records.  Returns the number of
-    records.
+def first_peaks(f_ll, nose_axial, n_lat, alpha, m2):
+    """The peaks at the impact instant, from its loads (:func:`derivatives`): drag at full
+    speed, the nose's first peak as the baseline's.  ``(payload [g], nose [g], payload's
+    lateral [g], angular [rad/s^2])``."""
+    return (f_ll / (m2 * _G0) if f_ll > 0.0 else 0.0,
+            nose_axial / _G0 if nose_axial > 0.0 else 0.0,
+            abs(n_lat) / (m2 * _G0), abs(alpha))
 
-    On a fixed step (``P_DEPTH_TOL == 0``) every step is ``P_DT``; under step control the
-    steps meet the depth and peak tolerances as the vertical kernel's do
-    (docs/model/numerics.md, rules 1 to 4)."""
-    p = _with_stiffnesses(params)
-    m1 = p[P_M1]
-    m2 = p[P_M2]
-    length = p[P_L]
+
+@jit
+def start_state(p, y):
+    """The state at impact into ``y`` (:func:`derivatives`' order): the nose tip at the
+    surface, both bodies at ``v0`` along the path, the payload on its seat, the primary
+    at its pitch rate (the payload turns with it)."""
     a = p[P_A_CG]
     v0 = p[P_V0]
     gam = p[P_GAMMA]
     th0 = p[P_THETA]
     om0 = p[P_OMEGA]
-    # Initial state: the nose tip at the surface, both bodies at v0 along the path; the
-    # payload on its seat; the pitch rate of the primary (the payload turns with it).
-    y = np.empty(9)
     y[0] = -a * math.sin(th0)
     y[1] = -a * math.cos(th0)
     # the centre of mass moves at the tip's velocity minus the rotation's a omega n
@@ -870,12 +868,33 @@ def integrate(params, out, trace, trace_cap):
     y[4] = th0
     y[5] = om0
     y[6] = 0.0
-    y[7] = p[P_CDOT0]
-    y[8] = 0.0
     # The payload's own velocity is v_c + c' e + s omega n: the tip's path velocity (c' = 0,
     # it turns with the body), or, after a rock collision, its speed before it (c' = P_DU0:
     # the limiter takes the jump) unless it is rigid and was struck with the primary.
-    x_tip0 = 0.0
+    y[7] = p[P_CDOT0]
+    y[8] = 0.0
+
+
+@jit
+def integrate(params, out, trace, trace_cap):
+    """Integrate one planar impact (Bogacki-Shampine RK23, FSAL) and fill ``out``
+    (:data:`PLANAR_OUTPUTS`); with ``trace_cap > 0``, record every accepted step in
+    ``trace`` (:data:`PLANAR_TRACE`) up to ``trace_cap`` records.  Returns the number of
+    records.
+
+    On a fixed step (``P_DEPTH_TOL == 0``) every step is ``P_DT``; under step control the
+    steps meet the depth and peak tolerances as the vertical kernel's do
+    (docs/model/numerics.md, rules 1 to 4)."""
+    p = with_stiffnesses(params)
+    m1 = p[P_M1]
+    m2 = p[P_M2]
+    length = p[P_L]
+    a = p[P_A_CG]
+    v0 = p[P_V0]
+    # Initial state: the nose tip at the surface, both bodies at v0 along the path; the
+    # payload on its seat; the pitch rate of the primary (the payload turns with it).
+    y = np.empty(9)
+    start_state(p, y)
     adaptive = p[P_DEPTH_TOL] > 0.0
     h = p[P_DT]
     t_max = p[P_T_MAX]
@@ -884,7 +903,7 @@ def integrate(params, out, trace, trace_cap):
     tau = 2.0 * length / v0
     tau = tau if tau < t_max else t_max
     m_red = m1 * m2 / (m1 + m2)
-    e0 = _energy(p, y)
+    e0 = energy(p, y)
     adv_max = 0.0
     f_env_max = 0.0
     c_max = 0.0
@@ -911,11 +930,7 @@ def integrate(params, out, trace, trace_cap):
     k1, f_ll1, n1, al1, fx1, fz1, ms1, bot1, fax1, nax1 = derivatives(p, y, s1, c1, adv_max, f_env_max, c_max)
     p1 = fx1 * y[2] + fz1 * y[3] + ms1 * y[5]
     q1 = f_ll1 * y[7]
-    # the impact instant: drag at full speed (the nose's first peak, as the baseline's)
-    payload_peak = f_ll1 / (m2 * _G0) if f_ll1 > 0.0 else 0.0
-    nose_peak = nax1 / _G0 if nax1 > 0.0 else 0.0
-    lat_peak = abs(n1) / (m2 * _G0)
-    ang_peak = abs(al1)
+    payload_peak, nose_peak, lat_peak, ang_peak = first_peaks(f_ll1, nax1, n1, al1, m2)
     # the payload pulse: time above half the peak, the kernel's level histogram
     pulse = np.zeros(PULSE_BINS)
     s_prev = f_ll1 / (m2 * _G0)
@@ -927,7 +942,7 @@ def integrate(params, out, trace, trace_cap):
     y3 = np.empty(9)
     yn = np.empty(9)
     ym = np.empty(9)
-    zt1, vt1, sp1, pl_vz = _ends(p, y, s1, c1)
+    zt1, vt1, sp1, pl_vz = step_ends(p, y, s1, c1)
     while True:
         if t + h > t_max:
             h = t_max - t if t_max - t > 1e-15 else 1e-15
@@ -941,10 +956,13 @@ def integrate(params, out, trace, trace_cap):
         k3, f_ll3, n3, al3, fx3, fz3, ms3, bot3, fax3, nax3 = derivatives(p, y3, st3, ct3, adv_max, f_env_max, c_max)
         for i in range(9):
             yn[i] = y[i] + h * (2.0 / 9.0 * k1[i] + 1.0 / 3.0 * k2[i] + 4.0 / 9.0 * k3[i])
-        st4 = math.sin(yn[4])
-        ct4 = math.cos(yn[4])
+        # the step's end turned from its start as the stages are, so that the planar lane
+        # loop, which has no libm, finds the same numbers (the rounding that the chain of
+        # turns adds is about 1e-16 a step: 1e-14 after 10^4 steps)
+        st4, ct4 = _turned(s1, c1, h * (2.0 / 9.0 * k1[4] + 1.0 / 3.0 * k2[4] + 4.0 / 9.0 * k3[4]),
+                           yn[4])
         k4, f_ll4, n4, al4, fx4, fz4, ms4, bot4, fax4, nax4 = derivatives(p, yn, st4, ct4, adv_max, f_env_max, c_max)
-        zt_n, vt_n, sp_n, plv_n = _ends(p, yn, st4, ct4)
+        zt_n, vt_n, sp_n, plv_n = step_ends(p, yn, st4, ct4)
         if adaptive:
             err_pos = 0.0
             err_vel = 0.0
@@ -1114,12 +1132,28 @@ def integrate(params, out, trace, trace_cap):
         if t >= t_max * (1.0 - 1e-12):
             timed_out = True
             break
-    e1 = _energy(p, y)
+    write_outputs(out, p, y, e0, w_soil, w_ll, depth, payload_peak, nose_peak, lat_peak,
+                  ang_peak, pulse, pulse_top_g, c_max, bottomed_any, timed_out, diverged,
+                  ricochet, missed, t, n_steps, n_rej, dt_min, dt_max, path)
+    return n_rec
+
+
+@jit
+def write_outputs(out, p, y, e0, w_soil, w_ll, depth, payload_peak, nose_peak, lat_peak,
+                  ang_peak, pulse, pulse_top_g, c_max, bottomed_any, timed_out, diverged,
+                  ricochet, missed, t, n_steps, n_rej, dt_min, dt_max, path):
+    """Fill ``out`` (:data:`PLANAR_OUTPUTS`) from an impact's last state ``y`` and what
+    its steps gathered (``e0``: its energy at impact; ``w_soil``, ``w_ll``: the work of the
+    soil and of the limiter)."""
+    a = p[P_A_CG]
+    length = p[P_L]
+    x_tip0 = 0.0
+    e1 = energy(p, y)
     st = math.sin(y[4])
     ct = math.cos(y[4])
     xt = y[0] + a * st
     zt, vt = _tip(p, y)
-    xa, xb = _embedded(zt, ct, length)
+    xa, xb = embedded_span(zt, ct, length)
     out[O_DEPTH] = depth
     out[O_PAYLOAD_G] = payload_peak
     out[O_NOSE_G] = nose_peak
@@ -1146,7 +1180,6 @@ def integrate(params, out, trace, trace_cap):
     out[O_ANG] = ang_peak
     out[O_RICOCHET] = 1.0 if ricochet else 0.0
     out[O_EMBEDDED] = xb - xa
-    return n_rec
 
 
 @jit
@@ -1257,15 +1290,19 @@ def small_turn(s0, c0, d):
 
 
 @jit(inline="always")
-def _ends(p, y, st, ct):
+def step_ends(p, y, st, ct):
     """The nose tip's depth, its rate and its speed, and the payload's rate into the
     ground, for the state ``y`` whose attitude has the sine and cosine ``st, ct``."""
-    a = p[P_A_CG]
-    vx = y[2] + a * y[5] * ct
-    vz = y[3] - a * y[5] * st
-    s = p[P_S0] + y[6]
-    return (y[1] + a * ct, vz, math.sqrt(vx * vx + vz * vz),
-            y[3] + y[7] * ct - s * y[5] * st)
+    return tip_ends(p[P_A_CG], p[P_S0], y[1], y[2], y[3], y[5], y[6], y[7], st, ct)
+
+
+@jit(inline=lane_inline)
+def tip_ends(a, s0, z_c, vx, vz, om, c, cd, st, ct):
+    """:func:`step_ends` on the state's values (the planar lane loop's form)."""
+    vxt = vx + a * om * ct
+    vzt = vz - a * om * st
+    s = s0 + c
+    return (z_c + a * ct, vzt, math.sqrt(vxt * vxt + vzt * vzt), vz + cd * ct - s * om * st)
 
 
 @jit
