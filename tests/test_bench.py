@@ -124,8 +124,11 @@ def test_run_bench_returns_every_required_key(tmp_path):
     assert r["depth_error_m"]["numpy"] == pytest.approx(r["depth_error_m"]["kernel"], abs=1e-12)
     names = [t["name"] for t in r["targets"]]
     assert len(names) == 12 and all(t["met"] in (True, False, None) for t in r["targets"])
-    # the planar step was timed against the vertical one on the same impacts
+    # the planar step was timed against the vertical one on the same impacts, on lanes
+    # (a lane set at least), and the scalar loop beside it
+    from penrisk.planar import LANES_MIN
     assert r["planar"]["over_vertical"] > 0 and "planar" in " ".join(names)
+    assert r["planar"]["n_impacts"] >= LANES_MIN and r["planar_scalar_ns_per_step_1thread"] > 0
     # the profile's impacts all crossed their boundary and ran through its force laws
     assert r["profile"]["n_impacts"] > 0 and r["profile"]["over_homogeneous"] > 0
     # the step control takes fewer steps than the fixed 1e-5 s, and the bench checked its

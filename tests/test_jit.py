@@ -82,6 +82,28 @@ def test_the_lane_loops_are_vector_code(loop, layered, llvm_options, capfd):
     assert len(llvm_options) == 2
 
 
+@pytest.mark.skipif(not AVX2, reason="reads x86 AVX2 machine code")
+@pytest.mark.skipif(not J.can_force_vector_width(), reason="LLVM < 15: nothing is forced")
+def test_the_planar_lane_loop_is_vector_code(llvm_options, capfd):
+    # The planar step on lanes (penrisk.core.planar_lanes): one array holds the lanes'
+    # state and constants (with two, LLVM wanted a check at run time for each pair of
+    # them, "too many memory checks", and left it scalar).
+    lanes = penrisk.BASELINE.planar_lanes
+    fresh = J.jit(lanes._lanes_advance_planar.py_func, cache=False)
+    arrays = (np.zeros(lanes.N_SLOTS * lanes.LANES), np.zeros((lanes.LANES, 64)))
+    sig = tuple(typeof(a) for a in arrays)
+    fresh.compile(sig)
+    ops = len(YMM_OP.findall(fresh.inspect_asm(sig)))
+    # vectorised, about 2500 (scalar: under 10)
+    assert ops > 1000, f"the planar lane loop went scalar ({ops} packed ymm operations)"
+    ir = fresh.inspect_llvm(sig)
+    assert not re.findall(r"^(pred\.load\.if\w*):", ir, re.M)
+    # every slot a step may keep is stored whole (planar_lanes._kept)
+    assert ir.count("call void @llvm.masked.store") == 0
+    assert llvm_options == [f"-force-vector-width={J.VECTOR_WIDTH}", "-force-vector-width=0"]
+    assert "loop not vectorized" not in capfd.readouterr().err
+
+
 @pytest.mark.skipif(not J.can_force_vector_width(), reason="LLVM < 15: nothing is filtered")
 def test_a_compile_passes_on_what_else_went_to_stderr(capfd, llvm_options):
     with J.forced_vector_width():

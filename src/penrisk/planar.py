@@ -202,12 +202,29 @@ def run_planar_rows(params: np.ndarray, *, parallel: bool = True,
                              f"{model.name} reads {width}: build them with "
                              "params_from_rows(..., model=model)")
     out = np.zeros((len(params), core.N_PLANAR_OUTPUTS))
-    if parallel:
-        module.integrate_batch(params, out)
-    else:
-        empty = np.zeros((0, core.N_PLANAR_TRACE))
-        for i in range(len(params)):
-            module.integrate(params[i], out[i], empty, 0)
+    # The rows the lanes run (penrisk.core.planar_lanes: a fixed step on homogeneous
+    # ground, the baseline's laws) go to them when they fill a lane set; every result is
+    # the scalar loop's to the bit either way, so this choice is only one of speed.
+    from penrisk.effects.registry import BASELINE
+
+    lanes = BASELINE.planar_lanes if model is None else model.planar_lanes
+    on_lanes = (lanes.lane_rows(params) if lanes is not None and len(params) > 0
+                else np.zeros(len(params), dtype=bool))
+    if on_lanes.sum() < LANES_MIN:
+        on_lanes[:] = False
+    if on_lanes.any():
+        index = np.flatnonzero(on_lanes)
+        if parallel:
+            lanes.run_lanes_batch(params, index, out)
+        else:
+            lanes.run_lanes(params, index, out)
+    rest = np.flatnonzero(~on_lanes)
+    if len(rest) == len(params):
+        _run_scalar(module, params, out, parallel)
+    elif len(rest):
+        sub = np.zeros((len(rest), core.N_PLANAR_OUTPUTS))
+        _run_scalar(module, np.ascontiguousarray(params[rest]), sub, parallel)
+        out[rest] = sub
     res = {name: out[:, k] for k, name in enumerate(core.PLANAR_OUTPUTS)}
     flags = ("bottomed", "timed_out", "diverged", "tolerance_missed", "ricochet")
     results = {k: (v == 1.0) if k in flags else v for k, v in res.items()}
@@ -217,6 +234,20 @@ def run_planar_rows(params: np.ndarray, *, parallel: bool = True,
     results["tilt_deg"] = np.degrees(results.pop("tilt_rad") + params[:, core.P_SLOPE])
     results["exposed_length_m"] = params[:, core.P_L] - res["embedded_length_m"]
     return results
+
+
+LANES_MIN = 16
+"""The fewest lane rows that go to the lanes: one lane set (below it, the idle lanes'
+share of each pass makes the scalar loop the faster)."""
+
+
+def _run_scalar(module, params, out, parallel):
+    if parallel:
+        module.integrate_batch(params, out)
+    else:
+        empty = np.zeros((0, core.N_PLANAR_TRACE))
+        for i in range(len(params)):
+            module.integrate(params[i], out[i], empty, 0)
 
 
 def not_off_vertical(model) -> list[str]:

@@ -689,6 +689,7 @@ def run_bench(quick: bool = False, *, _n_impacts: int | None = None, progress=No
         "profile_ns_per_step_1thread": result["profile"]["ns_per_step_1thread"],
         # issue 11: off-vertical impacts
         "planar_ns_per_step_1thread": result["planar"]["ns_per_step_1thread"],
+        "planar_scalar_ns_per_step_1thread": result["planar"]["scalar_ns_per_step_1thread"],
         "peak_memory": {
             "numpy_tracemalloc_peak_bytes": int(np_peak),
             "batch_1e6_bytes": result["memory"]["bytes_for_1e6"],
@@ -757,36 +758,54 @@ def _profile_block(mml_rows, reps, say):
 
 def _planar_block(mml_rows, reps, tiny, say):
     """The MML workload (fixed step) off vertical, 10 degrees of path and 5 of attack, on
-    the planar model, against the same impacts vertical on the kernel: ns per RK23 step on
-    one thread, timed in alternating rounds (a subset: the planar step is a scalar loop)."""
+    the planar model's lanes (penrisk.core.planar_lanes), against the same impacts
+    vertical on the kernel: ns per RK23 step on one thread, timed in alternating rounds;
+    and the planar scalar loop on a tenth of them, which runs what the lanes do not
+    (step control, layers, rocks on the nose, effects)."""
     import numba
 
     import penrisk
+    from penrisk.core import planar as planar_core
     from penrisk.core.layout import O_NSTEPS
-    from penrisk.planar import params_from_rows, run_planar_rows
+    from penrisk.planar import LANES_MIN, params_from_rows, run_planar_rows
     from penrisk.presets import MARS_DEM
 
-    rows = np.ascontiguousarray(mml_rows[: (16 if tiny else 1000)])
+    rows = mml_rows[: (LANES_MIN if tiny else 1000)]
+    # at least a lane set (below one the scalar loop runs them): a tiny workload's rows
+    # over again
+    rows = np.ascontiguousarray(np.resize(rows, (max(len(rows), LANES_MIN), rows.shape[1])))
     params = params_from_rows(rows, {"path_angle_deg": 10.0, "attack_deg": 5.0},
                               np.full(len(rows), MARS_DEM.phi_deg), t_max_s=T_MAX_S)
     K = _Kernel(penrisk.BASELINE.kernel)
     K.run(rows[:4])
-    run_planar_rows(params[:2], parallel=False)
+    run_planar_rows(params[:LANES_MIN], parallel=False)  # the lanes (compiled or loaded)
+    run_planar_rows(params[:2], parallel=False)  # the scalar loop (below a lane set)
     threads = int(numba.config.NUMBA_NUM_THREADS)
+    few = np.ascontiguousarray(params[: max(2, len(params) // 10)])
+    empty = np.zeros((0, planar_core.N_PLANAR_TRACE))
+
+    def scalar():
+        out = np.zeros((len(few), planar_core.N_PLANAR_OUTPUTS))
+        for i in range(len(few)):
+            planar_core.integrate(few[i], out[i], empty, 0)
+        return {"n_steps": out[:, planar_core.O_NSTEPS]}
+
     try:
         best = _best_rounds({"vertical": (1, lambda: K.run(rows)),
                              "planar": (1, lambda: run_planar_rows(params, parallel=False))},
                             1 if tiny else max(reps, 3))
+        ts, os_ = _best_rounds({"scalar": (1, scalar)}, 1)["scalar"]
     finally:
         numba.set_num_threads(threads)
     (tv, ov), (tp, op) = best["vertical"], best["planar"]
     ns_v = tv / float(ov[:, O_NSTEPS].sum()) * 1e9
     ns_p = tp / float(op["n_steps"].sum()) * 1e9
+    ns_s = ts / float(os_["n_steps"].sum()) * 1e9
     out = {"workload": "mml, path 10 deg, attack 5 deg, fixed 1e-5 s", "n_impacts": len(rows),
            "ns_per_step_1thread": ns_p, "vertical_ns_per_step_1thread": ns_v,
-           "over_vertical": ns_p / ns_v}
-    say(f"planar: {ns_p:.1f} ns/step off vertical (scalar loop), {ns_v:.1f} vertical "
-        f"({ns_p / ns_v:.1f}x)")
+           "over_vertical": ns_p / ns_v, "scalar_ns_per_step_1thread": ns_s}
+    say(f"planar: {ns_p:.1f} ns/step off vertical on lanes ({ns_s:.1f} on the scalar loop), "
+        f"{ns_v:.1f} vertical ({ns_p / ns_v:.1f}x)")
     return out
 
 
@@ -1050,8 +1069,9 @@ def _targets(r) -> list[dict]:
     add("a planar (off-vertical) RK23 step vs a vertical one", pl["over_vertical"],
         f"<= {TARGETS['planar_ratio']:.0f}x", pl["over_vertical"] <= TARGETS["planar_ratio"],
         "x", f"{pl['ns_per_step_1thread']:.1f} ns/step against "
-        f"{pl['vertical_ns_per_step_1thread']:.1f} ({pl['workload']}; the planar step is a "
-        "scalar loop, not yet on the kernel's lanes)", sections=("planar",))
+        f"{pl['vertical_ns_per_step_1thread']:.1f} ({pl['workload']}; on the lanes; the "
+        f"scalar loop, which runs step control, layers and effects off vertical: "
+        f"{pl['scalar_ns_per_step_1thread']:.1f})", sections=("planar",))
     cases = [k for k in STEP_CONTROL_CASES]
     add("tolerances met against dt = 1e-6 s (every case)", max(
         sc[k]["max_depth_error_m"] / sc[k]["depth_tol_m"] for k in cases),

@@ -332,7 +332,10 @@ def embedded_span(zp, ct, length):
     return lo, hi
 
 
-@jit(inline=lane_inline)
+# The side's helpers are inlined in numba's IR everywhere (the scalar loop too): as calls,
+# LLVM left them calls, eight of _side_q a stage, and the scalar planar step took 8 % longer
+# (295 ns against 272 on the bench's planar workload).
+@jit(inline="always")
 def _side_q(xi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
     """The side's load per unit length of axis ``q`` [N/m] at ``xi`` behind the tip."""
     d = zp - xi * ct
@@ -344,7 +347,7 @@ def _side_q(xi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
     return (c0 + np_rho_gn_d * d) * s + cd_rho_d * w * abs(w)
 
 
-@jit(inline=lane_inline)
+@jit(inline="always")
 def _side_piece(lo, hi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
     """Two-point Gauss integrals over ``[lo, hi]`` of the side's load ``q`` [N/m], its
     moment arm ``(a - xi) q`` and its magnitude ``|q|``: exact where ``q`` is a polynomial
@@ -361,41 +364,36 @@ def _side_piece(lo, hi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
 
 
 @jit(inline=lane_inline)
-def side_load(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d):
+def side_load(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, skip_empty=True):
     """The side's load over ``[xa, xb]`` of the axis, of one width: ``(Q, M, |Q|)``, from
     pieces between the points where the lateral speed ``w = w0 - xi om`` is ``-band``, 0
-    and ``+band`` (on each, the law is one polynomial: :func:`_side_piece`).  In select
-    form: all four pieces are integrated, those outside ``[xa, xb]`` over a length of 0
-    (the planar lane loop runs it)."""
+    and ``+band`` (on each, the law is one polynomial: :func:`_side_piece`).  With
+    ``skip_empty`` (a constant of each caller), a piece outside ``[xa, xb]`` is skipped;
+    without, it is integrated over a length of 0, which adds 0: select form, for the
+    planar lane loop, with the same numbers."""
     inv_band = 1.0 / LATERAL_BAND_MPS
     turning = om != 0.0
     inv_om = 1.0 / om  # inf on a body that does not turn: unused
     b0 = (w0 + LATERAL_BAND_MPS) * inv_om if turning else xa
     b1 = w0 * inv_om if turning else xa
     b2 = (w0 - LATERAL_BAND_MPS) * inv_om if turning else xa
-    # sort the three (each swap where the pair is out of order, as a branch would)
-    b0, b1 = _ordered(b0, b1)
-    b1, b2 = _ordered(b1, b2)
-    b0, b1 = _ordered(b0, b1)
-    q0, m0, a0 = _side_span(xa, b0, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
+    # In order along the axis: rounding is monotone, so the three products by the same
+    # 1 / om are in the order of w0 + band >= w0 >= w0 - band, reversed where om > 0.
+    reverse = inv_om > 0.0
+    b0, b2 = (b2 if reverse else b0), (b0 if reverse else b2)
+    q0, m0, a0 = _side_span(xa, b0, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band,
+                            skip_empty)
     q1, m1, a1 = _side_span(_upto(xa, b0, xb), b1, xb, zp, ct, w0, om, a, c0, np_rho_gn_d,
-                            cd_rho_d, inv_band)
+                            cd_rho_d, inv_band, skip_empty)
     q2, m2, a2 = _side_span(_upto(_upto(xa, b0, xb), b1, xb), b2, xb, zp, ct, w0, om, a, c0,
-                            np_rho_gn_d, cd_rho_d, inv_band)
+                            np_rho_gn_d, cd_rho_d, inv_band, skip_empty)
     q3, m3, a3 = _side_span(_upto(_upto(_upto(xa, b0, xb), b1, xb), b2, xb), xb, xb, zp, ct,
-                            w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
+                            w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band, skip_empty)
     # summed in the order of the pieces along the axis, from 0 (a piece of length 0 adds 0)
     return (0.0 + q0 + q1 + q2 + q3, 0.0 + m0 + m1 + m2 + m3, 0.0 + a0 + a1 + a2 + a3)
 
 
-@jit(inline=lane_inline)
-def _ordered(x, y):
-    """``(x, y)`` swapped where ``x > y``."""
-    swap = x > y
-    return (y if swap else x), (x if swap else y)
-
-
-@jit(inline=lane_inline)
+@jit(inline="always")
 def _upto(lo, b, xb):
     """Where a piece from ``lo`` toward the breakpoint ``b`` ends on ``[.., xb]``: at ``b``
     or ``xb``, whichever is first, and never before ``lo``."""
@@ -403,14 +401,15 @@ def _upto(lo, b, xb):
     return hi if hi > lo else lo
 
 
-@jit(inline=lane_inline)
-def _side_span(lo, b, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band):
-    """:func:`_side_piece` from ``lo`` to :func:`_upto` ``(lo, b, xb)``; 0 where that is
-    no length."""
+@jit(inline="always")
+def _side_span(lo, b, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band, skip_empty):
+    """:func:`_side_piece` from ``lo`` to :func:`_upto` ``(lo, b, xb)``: 0 where that is no
+    length (skipped with ``skip_empty``; else the piece's half-length 0 times its finite
+    loads)."""
     hi = _upto(lo, b, xb)
-    dq, dm, da = _side_piece(lo, hi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
-    some = hi > lo
-    return (dq if some else 0.0), (dm if some else 0.0), (da if some else 0.0)
+    if skip_empty and not hi > lo:
+        return 0.0, 0.0, 0.0
+    return _side_piece(lo, hi, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, inv_band)
 
 
 @jit
@@ -425,13 +424,13 @@ def _side_with_rock(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, rock_l
     mid = rock_l if rock_l < xb else xb
     if mid > xa:
         dq, dm, da = side_load(xa, mid, zp, ct, w0, om, a, width_ratio * c0,
-                           width_ratio * np_rho_gn_d, width_ratio * cd_rho_d)
+                           width_ratio * np_rho_gn_d, width_ratio * cd_rho_d, True)
         q_net += dq
         m_net += dm
         mu_q += mu * da
         xa = mid
     if xb > xa:
-        dq, dm, da = side_load(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d)
+        dq, dm, da = side_load(xa, xb, zp, ct, w0, om, a, c0, np_rho_gn_d, cd_rho_d, True)
         q_net += dq
         m_net += dm
         mu_q += mu * da

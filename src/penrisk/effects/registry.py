@@ -267,6 +267,22 @@ class Model:
             Model._kernels[key] = self._build(key, planar)
         return Model._kernels[key]
 
+    @property
+    def planar_lanes(self):
+        """The planar lane driver (:mod:`penrisk.core.planar_lanes`, the baseline's laws
+        on the kernel's lanes), compiled as a variant is: under a name that hashes every
+        core source, since it inlines :mod:`penrisk.core.planar`'s laws, whose edits
+        numba's cache of the driver's own file would not notice.  ``None`` for a model
+        with effects (their planar impacts run on the scalar loop, :attr:`planar`)."""
+        if self.effects:
+            return None
+        key = "planar_lanes_" + Model()._key()
+        if key not in Model._kernels:
+            from penrisk.core import planar_lanes
+            # built as the baseline (no hook block to fill: the driver has none)
+            Model._kernels[key] = Model()._build(key, planar_lanes)
+        return Model._kernels[key]
+
     def is_cached(self) -> bool:
         """Whether numba's disk cache already holds this variant's compiled kernel (so
         the first call loads machine code instead of compiling for tens of seconds)."""
@@ -302,8 +318,8 @@ class Model:
         if template_module is None:
             from penrisk.core import kernel as template_module
         template = Path(template_module.__file__).read_text()
-        start, end = template.index(_BLOCK_START), template.index(_BLOCK_END)
         if self.effects or self.profile_layers is not None:
+            start, end = template.index(_BLOCK_START), template.index(_BLOCK_END)
             source = template[:start] + self._hook_block() + template[end + len(_BLOCK_END):]
         else:
             source = template  # the baseline: the template's own hooks neglect every effect
