@@ -139,6 +139,24 @@ def _kept(take_new, new, old, one):
 
 
 @jit(inline=lane_inline)
+def _stage(y0, y1, y2, y3, y5, y6, y7, y8, k0, k1, k2, k3, k4, k5, k6, k7, k8, hk, s1, c1,
+           adv_max, f_env, c_max, S, j):
+    """An inner stage of lane ``j``'s step, at the state ``y + hk k`` (the attitude turned
+    by ``hk k4`` from the step start's sine ``s1`` and cosine ``c1``): its rates, the soil's
+    and the limiter's power there, and the turn."""
+    a2 = y2 + hk * k2
+    a3 = y3 + hk * k3
+    a5 = y5 + hk * k5
+    a7 = y7 + hk * k7
+    d = hk * k4
+    st, ct = small_turn(s1, c1, d)
+    (r0, r1, r2, r3, r4, r5, r6, r7, r8, f_ll, n_lat, alpha, fx, fz, m_s, bottomed,
+     nose_axial) = _rates(y0 + hk * k0, y1 + hk * k1, a2, a3, a5, y6 + hk * k6, a7,
+                          y8 + hk * k8, st, ct, adv_max, f_env, c_max, S, j)
+    return (r0, r1, r2, r3, r4, r5, r6, r7, r8, fx * a2 + fz * a3 + m_s * a5, f_ll * a7, d)
+
+
+@jit(inline=lane_inline)
 def _advance_lane(S, j):
     """One fixed step of lane ``j``: :func:`penrisk.core.planar.integrate`'s loop body on
     a fixed step, every branch in select form; returns whether it flags an event."""
@@ -172,40 +190,13 @@ def _advance_lane(S, j):
     k_ser = S[C_K_SER * W + j]
     left = t_max - t
     h = (left if left > 1e-15 else 1e-15) if t + h > t_max else h
-    # stage 2
-    hh = 0.5 * h
-    a0 = y0 + hh * k0
-    a1 = y1 + hh * k1
-    a2 = y2 + hh * k2
-    a3 = y3 + hh * k3
-    a4 = y4 + hh * k4
-    a5 = y5 + hh * k5
-    a6 = y6 + hh * k6
-    a7 = y7 + hh * k7
-    a8 = y8 + hh * k8
-    d2 = hh * k4
-    st2, ct2 = small_turn(s1, c1, d2)
-    (r0, r1, r2, r3, r4, r5, r6, r7, r8, f_ll2, n2, al2, fx2, fz2, ms2, bot2,
-     nax2) = _rates(a0, a1, a2, a3, a5, a6, a7, a8, st2, ct2, adv_max, f_env, c_max, S, j)
-    pow2 = fx2 * a2 + fz2 * a3 + ms2 * a5
-    q2 = f_ll2 * a7
-    # stage 3
-    h3 = 0.75 * h
-    b0 = y0 + h3 * r0
-    b1 = y1 + h3 * r1
-    b2 = y2 + h3 * r2
-    b3 = y3 + h3 * r3
-    b4 = y4 + h3 * r4
-    b5 = y5 + h3 * r5
-    b6 = y6 + h3 * r6
-    b7 = y7 + h3 * r7
-    b8 = y8 + h3 * r8
-    d3 = h3 * r4
-    st3, ct3 = small_turn(s1, c1, d3)
-    (u0, u1, u2, u3, u4, u5, u6, u7, u8, f_ll3, n3, al3, fx3, fz3, ms3, bot3,
-     nax3) = _rates(b0, b1, b2, b3, b5, b6, b7, b8, st3, ct3, adv_max, f_env, c_max, S, j)
-    pow3 = fx3 * b2 + fz3 * b3 + ms3 * b5
-    q3 = f_ll3 * b7
+    # the inner stages (Bogacki-Shampine: at h/2 on k1, at 3h/4 on k2)
+    (r0, r1, r2, r3, r4, r5, r6, r7, r8, pow2, q2, d2) = _stage(
+        y0, y1, y2, y3, y5, y6, y7, y8, k0, k1, k2, k3, k4, k5, k6, k7, k8, 0.5 * h, s1, c1,
+        adv_max, f_env, c_max, S, j)
+    (u0, u1, u2, u3, u4, u5, u6, u7, u8, pow3, q3, d3) = _stage(
+        y0, y1, y2, y3, y5, y6, y7, y8, r0, r1, r2, r3, r4, r5, r6, r7, r8, 0.75 * h, s1, c1,
+        adv_max, f_env, c_max, S, j)
     # the step's end
     n0 = y0 + h * (2.0 / 9.0 * k0 + 1.0 / 3.0 * r0 + 4.0 / 9.0 * u0)
     n1 = y1 + h * (2.0 / 9.0 * k1 + 1.0 / 3.0 * r1 + 4.0 / 9.0 * u1)
