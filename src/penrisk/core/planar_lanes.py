@@ -29,15 +29,16 @@ from numba import prange
 from penrisk.core.forces import (PULSE_BINS, drag_force, hermite_peak, pulse_add, pulse_bin,
                                  pulse_top)
 from penrisk.core.jit import jit, lane_inline, select
-from penrisk.core.planar import (CREEP_SPEED_MPS, CREEP_TIME_S, P_A_CG, P_CD, P_D,
-                                 P_DEPTH_TOL, P_DT, P_F_LIM, P_FACE, P_FACE_R, P_GUARD,
-                                 P_GX, P_GZ, P_HAS_LL, P_I1, P_K0, P_K_LL, P_K_S, P_K_SER,
-                                 P_K_STOP, P_L, P_M1, P_M2, P_MU, P_NP, P_NSTRATA, P_RHO,
-                                 P_ROCK_L, P_S0, P_STROKE, P_T_MAX, PROFILE_AT, REST_SPEED_MPS,
-                                 SMALL_TURN_RAD, body_rates, derivatives, embedded_span,
-                                 energy, face_bearing, first_peaks, in_surface_frame,
-                                 integrate, shaft_friction, side_load, small_turn,
-                                 start_state, tip_ends, with_stiffnesses, write_outputs)
+from penrisk.core.planar import (CREEP_SPEED_MPS, CREEP_TIME_S, N_PLANAR_TRACE, P_A_CG,
+                                 P_CD, P_D, P_DEPTH_TOL, P_DT, P_F_LIM, P_FACE, P_FACE_R,
+                                 P_GUARD, P_GX, P_GZ, P_HAS_LL, P_I1, P_K0, P_K_LL, P_K_S,
+                                 P_K_SER, P_K_STOP, P_L, P_M1, P_M2, P_MU, P_NP, P_NSTRATA,
+                                 P_RHO, P_ROCK_L, P_S0, P_STROKE, P_T_MAX, PROFILE_AT,
+                                 REST_SPEED_MPS, SMALL_TURN_RAD, body_rates, derivatives,
+                                 embedded_span, energy, face_bearing, first_peaks,
+                                 in_surface_frame, integrate, shaft_friction, side_load,
+                                 small_turn, start_state, tip_ends, with_stiffnesses,
+                                 write_outputs)
 
 LANES = 16
 """Impacts a lane set advances together: four AVX2 vectors of four doubles, as the
@@ -487,7 +488,7 @@ def run_lanes(params, index, out):
     pulse = np.zeros((W, PULSE_BINS))
     P = np.zeros((W, max(params.shape[1], PROFILE_AT)))
     lane_i = np.full(W, -1, dtype=np.int64)
-    empty = np.zeros((0, 13))
+    empty = np.zeros((0, N_PLANAR_TRACE))  # no trace
     m = index.shape[0]
     taken = 0
     active = 0
