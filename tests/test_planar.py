@@ -127,7 +127,7 @@ def _load_with_the_tip_at(p, zp, th, vx, vz, om):
     a = p[core.P_A_CG]
     x_c, z_c = -a * math.sin(th), zp - a * math.cos(th)
     vx_c, vz_c = vx - a * om * math.cos(th), vz + a * om * math.sin(th)
-    return core.soil_load(p, x_c, z_c, vx_c, vz_c, th, om, 0.0, 0.0, 0.0)
+    return penrisk.BASELINE.planar.soil_load(p, x_c, z_c, vx_c, vz_c, th, om, 0.0, 0.0, 0.0)
 
 
 @pytest.mark.parametrize("zp, th_deg, vx, vz, om", [
@@ -157,7 +157,8 @@ def test_a_buried_body_sliding_sideways_takes_broms_passive_load():
     p = planar_params(_impact(path_angle_deg=5.0))
     z_tip, w = 1.2, 1.0
     a = p[core.P_A_CG]
-    fx, fz, m, *_, q_net = core.soil_load(p, 0.0, z_tip - a, w, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    fx, fz, m, *_, q_net = penrisk.BASELINE.planar.soil_load(p, 0.0, z_tip - a, w, 0.0, 0.0,
+                                                             0.0, 0.0, 0.0, 0.0)
     length, d_body, rho, g = MML.body_length_m, MML.diameter_m, MARS_DEM.rho_kgm3, MML.gravity_mps2
     n_p = 3.0 * math.tan(math.radians(45.0 + MARS_DEM.phi_deg / 2.0)) ** 2  # 9 at 30 deg
     assert n_p == pytest.approx(9.0)

@@ -109,7 +109,7 @@ def test_the_extra_force_acts_along_the_axis_at_the_nose(crust_model):
         adv = z_tip / ct
         args = (x_c, z_c, vx, vz, th, om, adv, adv if advancing else adv + 0.01, 0.0)
         with_crust = crust_model.planar.soil_load(p_crust, *args)
-        without = core.soil_load(p_base, *args)
+        without = penrisk.BASELINE.planar.soil_load(p_base, *args)
         u = (vx + a * om * ct) * st + (vz - a * om * st) * ct
         force = 4000.0 * math.exp(-z_tip / 0.06) if u > 0.0 else 0.0
         assert (force > 0.0) == advancing
@@ -143,7 +143,7 @@ def test_the_extra_force_reads_the_envelope_depth_and_the_axial_speed_off_vertic
                              (3.0, 12.0, -2.0, 0.05), (-2.0, 4.0, 0.5, 0.01)):
         args = (x_c, z_c, vx, vz, th, om, adv, adv + back, f_env)
         fx, fz, m = (w - b for w, b in zip(model.planar.soil_load(p_eff, *args)[:3],
-                                           core.soil_load(p_base, *args)[:3]))
+                                           penrisk.BASELINE.planar.soil_load(p_base, *args)[:3]))
         u = (vx + a * om * ct) * st + (vz - a * om * st) * ct
         z_env = z_tip + back * ct  # the deepest point of the face, back along the axis
         force = 1000.0 * (z_tip + 3.0 * z_env) * u

@@ -25,8 +25,9 @@ O = core.PLANAR_OUTPUTS
 def _scalar(params):
     out = np.zeros((len(params), core.N_PLANAR_OUTPUTS))
     empty = np.zeros((0, core.N_PLANAR_TRACE))
+    integrate = penrisk.BASELINE.planar.integrate  # the scalar loop the lanes are built on
     for i in range(len(params)):
-        core.integrate(params[i], out[i], empty, 0)
+        integrate(params[i], out[i], empty, 0)
     return out
 
 

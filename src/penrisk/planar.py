@@ -177,8 +177,11 @@ def params_from_rows(rows: np.ndarray, angles, phi_deg, *, cg_from_nose_m=None,
         if prof.shape[1] != n_cols:
             raise ValueError(f"rows of {rows.shape[1]} columns carry no profile of "
                              f"{profile_layers} layer(s)")
-        core.fill_profile(p, prof, int(profile_layers),
-                          np.ascontiguousarray(np.broadcast_to(phi_deg, (n,)), dtype=float))
+        from penrisk.effects.registry import BASELINE
+
+        (BASELINE if model is None else model).planar.fill_profile(
+            p, prof, int(profile_layers),
+            np.ascontiguousarray(np.broadcast_to(phi_deg, (n,)), dtype=float))
     if effects:  # the kernel row goes on after the planar parameters (core.ROW_AT)
         p = np.concatenate([p, rows], axis=1)
     return p
@@ -191,8 +194,10 @@ def run_planar_rows(params: np.ndarray, *, parallel: bool = True,
     :func:`penrisk.simulate.run_rows` gives a vertical batch's (flags as bool, step counts
     as int, the crush in mm, the tilt from vertical in degrees), plus the planar outputs
     (docs/model/planar.md)."""
+    from penrisk.effects.registry import BASELINE
+
     params = np.ascontiguousarray(params, dtype=float)
-    module = core if model is None else model.planar
+    module = (BASELINE if model is None else model).planar
     if model is not None and model.effects:
         # the effects read each vector's kernel row after the planar parameters: vectors
         # built for another model would be read past their end
@@ -205,8 +210,6 @@ def run_planar_rows(params: np.ndarray, *, parallel: bool = True,
     # The rows the lanes run (penrisk.core.planar_lanes: a fixed step on homogeneous
     # ground, the baseline's laws) go to them when they fill a lane set; every result is
     # the scalar loop's to the bit either way, so this choice is only one of speed.
-    from penrisk.effects.registry import BASELINE
-
     lanes = BASELINE.planar_lanes if model is None else model.planar_lanes
     on_lanes = (lanes.lane_rows(params) if lanes is not None and len(params) > 0
                 else np.zeros(len(params), dtype=bool))

@@ -783,11 +783,12 @@ def _planar_block(mml_rows, reps, tiny, say):
     threads = int(numba.config.NUMBA_NUM_THREADS)
     few = np.ascontiguousarray(params[: max(2, len(params) // 10)])
     empty = np.zeros((0, planar_core.N_PLANAR_TRACE))
+    scalar_loop = penrisk.BASELINE.planar.integrate
 
     def scalar():
         out = np.zeros((len(few), planar_core.N_PLANAR_OUTPUTS))
         for i in range(len(few)):
-            planar_core.integrate(few[i], out[i], empty, 0)
+            scalar_loop(few[i], out[i], empty, 0)
         return {"n_steps": out[:, planar_core.O_NSTEPS]}
 
     try:

@@ -257,30 +257,37 @@ class Model:
     def planar(self):
         """The compiled planar module of this variant (:mod:`penrisk.core.planar`
         compiled against this model's effect hooks, as :attr:`kernel` is; without effects,
-        that module itself, which runs every soil profile)."""
-        if not self.effects:
-            from penrisk.core import planar
-            return planar
-        key = "planar_" + self._key()
+        the baseline's, which runs every soil profile).
+
+        Built as a variant even for the baseline: under a name that hashes every core
+        source, since its code links the force laws of other files
+        (:mod:`penrisk.core.forces`, :mod:`penrisk.core.profile`), whose edits numba's
+        cache of ``penrisk.core.planar`` itself would not notice (it checks only the
+        function's own file)."""
+        model = self if self.effects else Model()
+        key = "planar_" + model._key()
         if key not in Model._kernels:
             from penrisk.core import planar
-            Model._kernels[key] = self._build(key, planar)
+            Model._kernels[key] = model._build(key, planar)
         return Model._kernels[key]
 
     @property
     def planar_lanes(self):
         """The planar lane driver (:mod:`penrisk.core.planar_lanes`, the baseline's laws
-        on the kernel's lanes), compiled as a variant is: under a name that hashes every
-        core source, since it inlines :mod:`penrisk.core.planar`'s laws, whose edits
-        numba's cache of the driver's own file would not notice.  ``None`` for a model
-        with effects (their planar impacts run on the scalar loop, :attr:`planar`)."""
+        on the kernel's lanes), compiled as a variant is, on the laws of the baseline's
+        :attr:`planar` (its imports from ``penrisk.core.planar`` are taken from there):
+        it inlines those laws and calls that module's scalar loop, so it too must be
+        rebuilt when any core source changes.  ``None`` for a model with effects (their
+        planar impacts run on the scalar loop, :attr:`planar`)."""
         if self.effects:
             return None
         key = "planar_lanes_" + Model()._key()
         if key not in Model._kernels:
             from penrisk.core import planar_lanes
+            laws = Model().planar.__name__
             # built as the baseline (no hook block to fill: the driver has none)
-            Model._kernels[key] = Model()._build(key, planar_lanes)
+            Model._kernels[key] = Model()._build(key, planar_lanes,
+                                                 imports={"penrisk.core.planar": laws})
         return Model._kernels[key]
 
     def is_cached(self) -> bool:
@@ -314,10 +321,18 @@ class Model:
             h.update(f"profile:{self.profile_layers}".encode())
         return h.hexdigest()[:16]
 
-    def _build(self, key: str, template_module=None):
+    def _build(self, key: str, template_module=None, imports=None):
+        """The template module's source (the kernel's by default) with this model's hook
+        block, as a module named after ``key``; ``imports`` maps a module the template
+        imports from to the (built) module to import from instead."""
         if template_module is None:
             from penrisk.core import kernel as template_module
         template = Path(template_module.__file__).read_text()
+        for old, new in (imports or {}).items():
+            line = f"from {old} import "
+            if line not in template:
+                raise RuntimeError(f"{template_module.__name__} has no {line!r} to redirect")
+            template = template.replace(line, f"from {new} import ")
         if self.effects or self.profile_layers is not None:
             start, end = template.index(_BLOCK_START), template.index(_BLOCK_END)
             source = template[:start] + self._hook_block() + template[end + len(_BLOCK_END):]
