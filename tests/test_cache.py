@@ -61,4 +61,8 @@ def test_the_planar_modules_are_rebuilt_when_any_core_source_changes(monkeypatch
     edited.write_text(forces.read_text() + "\n# edited\n")
     monkeypatch.setattr(registry, "_core_sources",
                         lambda: [edited if p == forces else p for p in sources])
-    assert registry.Model()._key() != key
+    edited_key = registry.Model()._key()
+    assert edited_key != key
+    # edited again in place (the key's digest is kept while no file's time or size moves)
+    edited.write_text(edited.read_text() + "# and again\n")
+    assert registry.Model()._key() not in (key, edited_key)

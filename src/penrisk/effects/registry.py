@@ -67,6 +67,28 @@ def _core_sources() -> list[Path]:
     return sorted(core.glob("*.py"))
 
 
+_CORE_DIGESTS: dict[tuple, bytes] = {}
+
+
+def _core_digest() -> bytes:
+    """The SHA-256 of every core source (:func:`_core_sources`), hashed again only when a
+    file's modification time or size changes (as numba's own cache decides), so that
+    reaching a compiled module (:attr:`Model.kernel`, :attr:`Model.planar`) costs a few
+    stat calls, not reading and hashing the sources each time (0.5 ms; a planar simulate
+    reaches two modules)."""
+    paths = _core_sources()
+    stamps = tuple((str(p), st.st_mtime_ns, st.st_size) for p in paths for st in (p.stat(),))
+    digest = _CORE_DIGESTS.get(stamps)
+    if digest is None:
+        h = hashlib.sha256()
+        for path in paths:
+            h.update(path.read_bytes())
+        digest = h.digest()
+        _CORE_DIGESTS.clear()
+        _CORE_DIGESTS[stamps] = digest
+    return digest
+
+
 def cache_dir() -> Path:
     root = os.environ.get("PENRISK_CACHE_DIR")
     base = Path(root) if root else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "penrisk"
@@ -313,8 +335,7 @@ class Model:
 
     def _key(self) -> str:
         h = hashlib.sha256()
-        for path in _core_sources():
-            h.update(path.read_bytes())
+        h.update(_core_digest())
         for e in self.effects:
             h.update(e.fingerprint().encode())
         if self.profile_layers is not None:
