@@ -222,6 +222,47 @@ def test_batch_results_do_not_depend_on_threads_or_split():
         np.testing.assert_array_equal(full[name], serial[name])
 
 
+def test_the_batch_is_dealt_to_the_threads_of_the_call():
+    """run_batch deals its rows to as many blocks as numba runs threads at the call.  The
+    count was a constant of the compiled kernel, numba's thread count when it compiled:
+    a kernel first compiled under NUMBA_NUM_THREADS=1 ran every later campaign from the
+    disk cache in one block, on one core (a 10^6-sample Mars campaign's kernel at half
+    speed), and a cache warmed on a small machine used no more cores of a larger one."""
+    import numba
+
+    from penrisk.core.layout import DEPTH_TOL, PEAK_TOL
+
+    k = penrisk.BASELINE.kernel
+    fixed = _mixed_rows(penrisk.BASELINE)[:24]
+    controlled = fixed.copy()
+    controlled[:, DEPTH_TOL], controlled[:, PEAK_TOL] = 1e-4, 0.01
+    rows = np.vstack([fixed, controlled])
+    n = len(rows)
+
+    def run(threads=None):
+        out = np.zeros((n, N_OUTPUTS))
+        args = (rows, 2.0, np.full(n, -1), np.zeros((0, 1, N_TRACE)), 1, out,
+                np.zeros(0, dtype=np.int64))
+        if threads is None:
+            return k.run_batch(*args), out
+        return k.run_batch_adaptive(*args, threads), out
+
+    n0 = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one_blocks, one = run()
+    finally:
+        numba.set_num_threads(n0)
+    blocks, full = run()
+    assert one_blocks == (1, 1)
+    assert blocks == (n0, n0)  # 24 rows of each kind: one block of each per thread
+    np.testing.assert_array_equal(one, full)
+    # more blocks than threads, to any count: the deal never changes a result
+    dealt, more = run(threads=5)
+    assert dealt == 5
+    np.testing.assert_array_equal(more[24:], full[24:])
+
+
 def _mixed_rows(model, theta=()):
     """Rows that take every path of the step: lab and MML, a rigid payload, a nose-riding
     rock (the limiter crushes), one that diverges, one that bottoms."""

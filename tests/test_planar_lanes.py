@@ -57,7 +57,8 @@ def test_the_lanes_give_the_scalar_loops_results_to_the_bit():
     lanes = penrisk.BASELINE.planar_lanes
     assert lanes.lane_rows(params).all()
     out = np.zeros((len(params), core.N_PLANAR_OUTPUTS))
-    given_back = lanes.run_lanes_batch(params, np.arange(len(params)), out)
+    # dealt to three lane sets, more than CI's threads: the deal never changes a result
+    given_back = lanes.run_lanes_batch(params, np.arange(len(params)), out, 3)
     ref = _scalar(params)
     assert given_back == 0
     differ = [name for k, name in enumerate(O) if not np.array_equal(out[:, k], ref[:, k])]

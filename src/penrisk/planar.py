@@ -21,6 +21,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from penrisk.core import planar as core
@@ -218,7 +219,7 @@ def run_planar_rows(params: np.ndarray, *, parallel: bool = True,
     if on_lanes.any():
         index = np.flatnonzero(on_lanes)
         if parallel:
-            lanes.run_lanes_batch(params, index, out)
+            lanes.run_lanes_batch(params, index, out, numba.get_num_threads())
         else:
             lanes.run_lanes(params, index, out)
     rest = np.flatnonzero(~on_lanes)
@@ -246,7 +247,7 @@ share of each pass makes the scalar loop the faster)."""
 
 def _run_scalar(module, params, out, parallel):
     if parallel:
-        module.integrate_batch(params, out)
+        module.integrate_batch(params, out, numba.get_num_threads())
     else:
         empty = np.zeros((0, core.N_PLANAR_TRACE))
         for i in range(len(params)):

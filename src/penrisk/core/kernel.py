@@ -39,7 +39,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import config as _numba_config, prange
+import numba as _numba
+from numba import prange
 
 from penrisk.core.jit import jit, lane_inline, select
 
@@ -100,11 +101,6 @@ N_PROFILE_SLOTS = (N_STRATUM_SLOTS * (PROFILE_LAYERS + 1) + N_CURRENT_SLOTS
 CURRENT_SLOT = PROFILE_SLOT + N_STRATUM_SLOTS * (PROFILE_LAYERS + 1)
 
 _PULSE_BINS = PULSE_BINS
-# run_batch cuts a batch into up to 8 blocks per thread (its rows under step control into
-# one block per thread, costliest first: run_batch_adaptive).  The thread count is numba's
-# maximum, read when the kernel compiles (get_num_threads() would keep run_batch out of the
-# disk cache), and kept with it in the cache; it only shapes the blocks, never a result.
-_THREADS = _numba_config.NUMBA_NUM_THREADS
 # A state this far beyond anything physical is a numerical blow-up, not an impact.
 _RUNAWAY_FACTOR = 100.0
 
@@ -2055,26 +2051,29 @@ def run_lanes_adaptive(rows, index, t_max, out, trace_slot, traces, trace_stride
 
 
 @jit
-def _blocks(m):
-    """How many blocks :func:`run_batch_fixed` cuts ``m`` rows into: up to 8 per thread
-    while each keeps at least 8 impacts per lane; a smaller batch gets one per thread."""
-    per_thread = m // (_THREADS * 8 * LANES)
+def _blocks(m, threads):
+    """How many blocks :func:`run_batch_fixed` cuts ``m`` rows into on ``threads`` threads:
+    up to 8 per thread while each keeps at least 8 impacts per lane; a smaller batch gets
+    one per thread."""
+    per_thread = m // (threads * 8 * LANES)
     per_thread = 1 if per_thread < 1 else (8 if per_thread > 8 else per_thread)
-    return _THREADS * per_thread
+    return threads * per_thread
 
 
 @jit(parallel=True)
-def run_batch_fixed(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
-    """The fixed-step rows of ``rows`` (``depth_tol_m == 0``) in parallel (see
-    :func:`run_batch`); the other rows are left alone."""
+def run_batch_fixed(rows, t_max, trace_slot, traces, trace_stride, out, trace_len, threads):
+    """The fixed-step rows of ``rows`` (``depth_tol_m == 0``) in parallel on ``threads``
+    threads (see :func:`run_batch`); the other rows are left alone.  Returns the number
+    of blocks dealt."""
     m = rows.shape[0]
-    n_blocks = _blocks(m)
+    n_blocks = _blocks(m, threads)
     for b in prange(n_blocks):
         index = np.arange(b, m, n_blocks)
         index = index[rows[index, DEPTH_TOL] == 0.0]
         if index.shape[0] > 0:
             run_lanes_fixed(rows, index, t_max, out, trace_slot, traces, trace_stride,
                             trace_len)
+    return n_blocks
 
 
 @jit
@@ -2090,9 +2089,10 @@ def _costly_first(rows):
 
 
 @jit(parallel=True)
-def run_batch_adaptive(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
-    """The rows of ``rows`` under step control (``depth_tol_m > 0``) in parallel (see
-    :func:`run_batch`); the other rows are left alone.
+def run_batch_adaptive(rows, t_max, trace_slot, traces, trace_stride, out, trace_len, threads):
+    """The rows of ``rows`` under step control (``depth_tol_m > 0``) in parallel on
+    ``threads`` threads (see :func:`run_batch`); the other rows are left alone.  Returns
+    the number of blocks dealt.
 
     The rows are dealt like cards in the order of :func:`_costly_first`, one block per
     thread: each thread's lanes then start on like shares of the costly impacts and end
@@ -2100,7 +2100,7 @@ def run_batch_adaptive(rows, t_max, trace_slot, traces, trace_stride, out, trace
     step, a block ended beside lanes left idle by a costly impact taken late: 10 % of the
     Mars campaign's time on one thread and on two.)"""
     m = rows.shape[0]
-    n_blocks = _THREADS
+    n_blocks = threads
     order = _costly_first(rows)
     for b in prange(n_blocks):
         index = order[b::n_blocks]
@@ -2108,6 +2108,7 @@ def run_batch_adaptive(rows, t_max, trace_slot, traces, trace_stride, out, trace
         if index.shape[0] > 0:
             run_lanes_adaptive(rows, index, t_max, out, trace_slot, traces, trace_stride,
                                trace_len)
+    return n_blocks
 
 
 def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
@@ -2120,13 +2121,27 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
     control in the order of :func:`_costly_first`), so every block holds a like mix of slow
     and fast impacts even in a batch sorted by cost, and each block runs through
     :func:`run_lanes_fixed` on one thread (its fixed-step rows), or
-    :func:`run_lanes_adaptive` (its rows under step control).
+    :func:`run_lanes_adaptive` (its rows under step control).  Returns the number of
+    blocks of each, ``(fixed, controlled)`` (0 for a kind the batch has none of).
+
+    The blocks follow the threads numba runs on at the call (``numba.get_num_threads()``,
+    which ``numba.set_num_threads`` lowers).  They used to be a constant of the compiled
+    kernel, its thread count when it compiled: a kernel first compiled under
+    ``NUMBA_NUM_THREADS=1`` then ran every later campaign from the disk cache in one block,
+    on one core, and a cache warmed on a small machine used only as many cores of a
+    larger one.  (In a jitted function, ``get_num_threads()`` would keep it out of the
+    disk cache; an argument does not.)
     """
+    threads = _numba.get_num_threads()
     controlled = rows[:, DEPTH_TOL] > 0.0
+    fixed_blocks = controlled_blocks = 0
     if not controlled.all():
-        run_batch_fixed(rows, t_max, trace_slot, traces, trace_stride, out, trace_len)
+        fixed_blocks = run_batch_fixed(rows, t_max, trace_slot, traces, trace_stride, out,
+                                       trace_len, threads)
     if controlled.any():
-        run_batch_adaptive(rows, t_max, trace_slot, traces, trace_stride, out, trace_len)
+        controlled_blocks = run_batch_adaptive(rows, t_max, trace_slot, traces, trace_stride,
+                                               out, trace_len, threads)
+    return fixed_blocks, controlled_blocks
 
 
 @jit

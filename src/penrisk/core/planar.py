@@ -48,7 +48,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import config as _numba_config
 from numba import prange
 
 from penrisk.core.forces import (FRICTION_BAND_MPS, PULSE_BINS, bearing_stiffnesses,
@@ -1337,15 +1336,12 @@ def added_masses(rows):
     return out
 
 
-_THREADS = _numba_config.NUMBA_NUM_THREADS
-"""numba's thread count when this compiles (as the kernel's: it only deals the rows of
-:func:`integrate_batch`, never changes a result)."""
-
-
 @jit(parallel=True)
-def integrate_batch(params, out):
+def integrate_batch(params, out, threads):
     """:func:`integrate` for every row of ``params`` (one parameter vector per impact) into
-    the rows of ``out``, on numba's threads.  Each row depends on its own inputs only, so a
+    the rows of ``out``, dealt to ``threads`` threads (``numba.get_num_threads()`` at the
+    call: an argument, not a constant that the disk cache would keep from the compile; see
+    the vertical kernel's ``run_batch``).  Each row depends on its own inputs only, so a
     batch is bit-reproducible whatever the threads or chunks."""
     empty = np.zeros((0, N_PLANAR_TRACE))
     # Dealt like cards to the threads, costliest first (a rock that rides on the nose: its
@@ -1353,7 +1349,7 @@ def integrate_batch(params, out):
     # alone on a costly impact; prange alone gave each thread one contiguous half.
     m = params.shape[0]
     order = np.argsort(-params[:, P_ROCK_L], kind="mergesort")
-    for b in prange(_THREADS):
-        for k in range(b, m, _THREADS):
+    for b in prange(threads):
+        for k in range(b, m, threads):
             i = order[k]
             integrate(params[i], out[i], empty, 0)

@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import config as _numba_config
 from numba import prange
 
 from penrisk.core.forces import (PULSE_BINS, drag_force, hermite_peak, pulse_add, pulse_bin,
@@ -45,7 +44,6 @@ LANES = 16
 vertical kernel's."""
 
 _G0 = 9.80665
-_THREADS = _numba_config.NUMBA_NUM_THREADS
 
 # ---- lane state: slot k of lane j at S[k * LANES + j] ----------------------------------
 # Y0..Y8: the state (x, z, vx, vz, theta, omega, c, cdot, adv); K0..K8 its rates at the
@@ -541,10 +539,11 @@ def run_lanes(params, index, out):
 
 
 @jit(parallel=True)
-def run_lanes_batch(params, index, out):
-    """:func:`run_lanes` on numba's threads, the impacts ``index`` dealt like cards to one
-    lane set each; returns how many impacts the scalar loop took back."""
-    counts = np.zeros(_THREADS, dtype=np.int64)
-    for b in prange(_THREADS):
-        counts[b] = run_lanes(params, index[b::_THREADS], out)
+def run_lanes_batch(params, index, out, threads):
+    """:func:`run_lanes` on ``threads`` threads (``numba.get_num_threads()`` at the call,
+    as :func:`penrisk.core.planar.integrate_batch`), the impacts ``index`` dealt like cards
+    to one lane set each; returns how many impacts the scalar loop took back."""
+    counts = np.zeros(threads, dtype=np.int64)
+    for b in prange(threads):
+        counts[b] = run_lanes(params, index[b::threads], out)
     return counts.sum()
