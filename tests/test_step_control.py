@@ -358,3 +358,43 @@ def test_a_lawson_step_follows_the_limiters_oscillation_exactly(turn):
     plain, _, plain_err, _ = _one_step(False, h)
     miss = np.abs(plain - exact) / scale
     assert miss.max() > 0.1 * turn**4 / 24, miss
+
+
+def test_a_crushing_limiter_retries_no_step_for_its_plateau():
+    """On the crush plateau the payload's offset from its seat, ``e = c - delta``, sits at
+    the end of the elastic range ``c_el`` to rounding (1e-15 m either side).  The kink test
+    once read that as a crossing a quarter into the step and retried the step to a quarter
+    of itself: 7 times in this impact, 13 per Mars campaign sample.  Driven pass by pass
+    through the kernel's own lane loop, no kink retry may be placed at the plateau."""
+    from penrisk.core.layout import N_OUTPUTS, N_TRACE
+
+    k = penrisk.BASELINE.kernel
+    W = k.LANES
+    impact = penrisk.Impact(MML, MARS_DEM, 50.0,
+                            solver=penrisk.Solver(depth_tol_m=1e-4, peak_rel_tol=0.01))
+    rows = penrisk.impact_row(impact)[None, :]
+    index, slot, traces = np.arange(1), np.full(1, -1), np.zeros((0, 1, N_TRACE))
+    out, trace_len = np.zeros((1, N_OUTPUTS)), np.zeros(0, dtype=np.int64)
+    S, C, R, pulse, lane_k, lane_slot, lane_rec, no_trace, taken, active = k._lanes_start(
+        rows, index, 2.0, slot, traces, 1)
+    c_el, stroke = C[k.C_CEL * W], C[k.C_STROKE * W]
+    on_plateau = at_plateau = 0
+    while active > 0:
+        delta = S[k.S_DELTA * W]
+        e = S[k.S_Y * W] - S[k.S_Z * W] - delta
+        crushing = (abs(e - c_el) < 1e-12 * c_el and S[k.S_U * W] > S[k.S_V * W]
+                    and 0.0 < delta < stroke)
+        n_events, _ = k._lanes_advance_adaptive_weighted(S, C, R, pulse)
+        on_plateau += crushing
+        # a kink retry whose switching function starts within rounding of c_el
+        at_plateau += (crushing and S[k.S_RETRY * W] == 1.0
+                       and abs(S[k.S_SW0 * W]) < 1e-12 * c_el)
+        if n_events:
+            taken, active = k._lanes_events(rows, index, 2.0, out, slot, traces, 1, trace_len,
+                                            S, C, R, pulse, lane_k, lane_slot, lane_rec,
+                                            no_trace, taken, active)
+    serial = np.zeros((1, N_OUTPUTS))
+    k.run_serial(rows, 2.0, serial)
+    np.testing.assert_array_equal(out, serial)  # the kernel's own loop, pass by pass
+    assert on_plateau >= 5, on_plateau  # the limiter crushes over several steps
+    assert at_plateau == 0, f"{at_plateau} steps retried for the crush plateau's rounding"

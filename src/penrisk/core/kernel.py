@@ -201,6 +201,24 @@ KINK_PAST = 1.01
 """A step ended at a limiter kink, foreseen inside it (:func:`_foreseen_kink`) or retried to
 it (:func:`_lane_retry`), ends this many times the kink's time into it: just past, so that the kink falls at its
 end (where its error, which grows as ``th (1 - th)``, is small), not into the next step."""
+ELASTIC_END_BAND = 1e-9
+"""A compression offset within this fraction of the elastic range ``c_el`` of its end is at
+the end, not across it (the kink test after a step, :func:`_advance_lane`).
+
+A payload crushing its limiter stays on the plateau, its offset ``e = c - delta`` at
+``c_el`` to rounding: 3e-16 m below it at a step's start and 9e-16 m above at its end,
+measured.  Read as a crossing a quarter into the step, that was a kink error that retried
+the step to a quarter of itself, the step after it short too: 13 of the 287 steps tried
+per sample on the Mars campaign's homogeneous ground.  On its first 10 000 such rows,
+against a 1e-6 s step, without them:
+
+- steps tried 268.7 against 285.5 at ``depth_tol_m = 1e-4`` (406 against 426 at 1e-5);
+- the kernel's time on one thread 6.5 % less;
+- the largest depth error 0.43 tolerances against 0.22 (0.55 against 0.40 at 1e-5), the
+  payload peaks within 0.31 % against 0.26 %.
+
+A real crossing with an end this close to the switch has its kink at that end, where its
+error (``th (1 - th)``) is about 1e-9 of what it would be mid-step: nothing is lost."""
 GUARD_TURN_FRACTION = 0.125
 """On the guard a Lawson step turns by at most this fraction of ``LAWSON_TURN_MAX``
 (see :func:`_advance_lane`, where the limiter's branch is picked)."""
@@ -1322,7 +1340,10 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     e_k_s = (k_ll0 * rate * th_s * (1.0 - th_s)) if ((e0 > 0.0) != (e1 > 0.0)) else 0.0
     th_e = (e0 - c_el) * inv_de
     dk_e = abs(k_stop - k_ll0) if used else k_ll0
-    e_k_e = (dk_e * rate * th_e * (1.0 - th_e)) if ((e0 > c_el) != (e1 > c_el)) else 0.0
+    band_e = ELASTIC_END_BAND * c_el
+    e_k_e = ((dk_e * rate * th_e * (1.0 - th_e))
+             if (((e0 > c_el) != (e1 > c_el)) & (abs(e0 - c_el) > band_e)
+                 & (abs(e1 - c_el) > band_e)) else 0.0)
     th_g = (c0 + guard) / (c0 - cn)
     e_k_g = ((k_stop * rate * th_g * (1.0 - th_g))
              if ((c0 > -guard) != (cn > -guard)) else 0.0)
