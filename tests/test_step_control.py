@@ -382,13 +382,14 @@ def test_a_crushing_limiter_retries_no_step_for_its_plateau():
     while active > 0:
         delta = S[k.S_DELTA * W]
         e = S[k.S_Y * W] - S[k.S_Z * W] - delta
-        crushing = (abs(e - c_el) < 1e-12 * c_el and S[k.S_U * W] > S[k.S_V * W]
+        # (1e-10 c_el: far below any step's change of e, 100 times the rounding seen)
+        crushing = (abs(e - c_el) < 1e-10 * c_el and S[k.S_U * W] > S[k.S_V * W]
                     and 0.0 < delta < stroke)
         n_events, _ = k._lanes_advance_adaptive_weighted(S, C, R, pulse)
         on_plateau += crushing
         # a kink retry whose switching function starts within rounding of c_el
         at_plateau += (crushing and S[k.S_RETRY * W] == 1.0
-                       and abs(S[k.S_SW0 * W]) < 1e-12 * c_el)
+                       and abs(S[k.S_SW0 * W]) < 1e-10 * c_el)
         if n_events:
             taken, active = k._lanes_events(rows, index, 2.0, out, slot, traces, 1, trace_len,
                                             S, C, R, pulse, lane_k, lane_slot, lane_rec,

@@ -263,7 +263,8 @@ def simulate_batch(table: Mapping[str, object] | Sequence[Impact], *, base: Impa
     t_max_s : float, optional
         Give-up time [s]; default ``base.solver.t_max_s`` or 2 s.
     parallel : bool
-        Run on numba's threads (``NUMBA_NUM_THREADS``); False for one thread.
+        Run on numba's threads (``numba.get_num_threads()``, which
+        ``numba.set_num_threads`` lowers); False for one thread.
 
     Returns
     -------

@@ -209,8 +209,9 @@ A payload crushing its limiter stays on the plateau, its offset ``e = c - delta`
 ``c_el`` to rounding: 3e-16 m below it at a step's start and 9e-16 m above at its end,
 measured.  Read as a crossing a quarter into the step, that was a kink error that retried
 the step to a quarter of itself, the step after it short too: 13 of the 287 steps tried
-per sample on the Mars campaign's homogeneous ground.  On its first 10 000 such rows,
-against a 1e-6 s step, without them:
+per sample on the Mars campaign's homogeneous ground (its first 4000 such rows, counted in
+a copy of the kernel).  On its first 10 000 such rows, against a 1e-6 s step, without
+them:
 
 - steps tried 268.7 against 285.5 at ``depth_tol_m = 1e-4`` (406 against 426 at 1e-5);
 - the kernel's time on one thread 6.5 % less;
@@ -218,7 +219,9 @@ against a 1e-6 s step, without them:
   payload peaks within 0.31 % against 0.26 %.
 
 A real crossing with an end this close to the switch has its kink at that end, where its
-error (``th (1 - th)``) is about 1e-9 of what it would be mid-step: nothing is lost."""
+error (``th (1 - th)``, ``th`` about the band over the step's change of ``e``) is negligible:
+no real kink goes unwatched.  (The seat, the guard and the foresight need no band: their
+switches are not where a branch of the law holds its state.)"""
 GUARD_TURN_FRACTION = 0.125
 """On the guard a Lawson step turns by at most this fraction of ``LAWSON_TURN_MAX``
 (see :func:`_advance_lane`, where the limiter's branch is picked)."""
