@@ -101,8 +101,25 @@ def test_growing_samples_keeps_the_first_rows(reference_run, tmp_path):
         np.testing.assert_array_equal(ref[k], data[k][:N], err_msg=k)
 
 
-def test_resume_after_kill_equals_uninterrupted_run(reference_run, tmp_path):
+def test_chunks_computed_together_are_the_chunks_computed_alone(reference_run):
+    """The serial runner computes consecutive chunks in one call and saves them one by one
+    (runner._next_batch): that holds only if a chunk's numbers do not depend on the call."""
+    from penrisk.campaign.engine import compute_chunk
+
     cfg_path, _, (ref, _) = reference_run
+    cfg = load_campaign(cfg_path)
+    together = compute_chunk(cfg, 0, 3 * CHUNK)
+    for i0 in range(0, 3 * CHUNK, CHUNK):
+        alone = compute_chunk(cfg, i0, i0 + CHUNK)
+        for k, a in alone.items():
+            np.testing.assert_array_equal(together[k][i0:i0 + CHUNK], a, err_msg=k)
+    np.testing.assert_array_equal(together["depth_m"], ref["depth_m"][:3 * CHUNK])
+
+
+def test_resume_after_kill_equals_uninterrupted_run(reference_run, tmp_path):
+    # Six times the reference run: the runner computes the chunks after the first few in
+    # calls of about a second, and the kill must land before the last of them.
+    cfg_path = _config(tmp_path, samples=6 * N, name="long")
     out = tmp_path / "killed.nc"
     proc = subprocess.Popen([sys.executable, "-m", "penrisk", "run", str(cfg_path), "-o", str(out),
                              "--quiet"])
@@ -113,7 +130,7 @@ def test_resume_after_kill_equals_uninterrupted_run(reference_run, tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     landed = len(list(part.glob("chunk_*.npz")))
-    assert 2 <= landed < N // CHUNK, "the kill should land mid-run"
+    assert 2 <= landed < 6 * N // CHUNK, "the kill should land mid-run"
     assert not out.exists()
     cfg = load_campaign(cfg_path)
     with pytest.raises(ResumeError, match="pass --resume to continue it"):
@@ -121,7 +138,10 @@ def test_resume_after_kill_equals_uninterrupted_run(reference_run, tmp_path):
     from penrisk.cli import main
     assert main(["run", str(cfg_path), "-o", str(out), "--resume", "--quiet"]) == 0
     data, _ = _data(out)
-    _assert_same(ref, data)
+    run_campaign(cfg, tmp_path / "whole.nc", progress=False)
+    _assert_same(_data(tmp_path / "whole.nc")[0], data)
+    for k in reference_run[2][0]:
+        np.testing.assert_array_equal(reference_run[2][0][k], data[k][:N], err_msg=k)
     assert not part.exists()
 
 

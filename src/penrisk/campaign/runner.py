@@ -5,7 +5,8 @@ While a campaign runs, each finished chunk is written (atomically) into
 every chunk is there, they are streamed into ``RESULT.nc`` (netCDF4 through h5netcdf,
 written by this process only), which appears by an atomic rename; then the partial
 directory goes.  Killing the run at any moment therefore loses at most the chunks in
-flight, and ``--resume`` continues from the chunks on disk.  Because every row depends
+flight (on one machine, the chunks computed together in about a second: see
+:func:`_next_batch`), and ``--resume`` continues from the chunks on disk.  Because every row depends
 only on the config, the seed and its index, the result's data variables equal an
 uninterrupted run's exactly, whatever the chunking, thread count or cluster.
 
@@ -29,6 +30,7 @@ import pickle
 import re
 import shutil
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -262,8 +264,9 @@ def _run_locked(cfg, out_path, *, resume, overwrite, dask, progress, until_halfw
         except OSError as exc:
             raise output_error(part, exc) from exc
         _write_manifest(part, cfg)
+        fresh = _Fresh()
         while True:
-            _run_chunks(cfg, part, client, progress)
+            _run_chunks(cfg, part, client, progress, fresh)
             if until_halfwidth is None:
                 break
             width = _max_halfwidth(cfg, part)
@@ -285,7 +288,7 @@ def _run_locked(cfg, out_path, *, resume, overwrite, dask, progress, until_halfw
             client.close()
         if cluster is not None:
             cluster.close()
-    _assemble(cfg, part, out_path)
+    _assemble(cfg, part, out_path, fresh)
     shutil.rmtree(part)
     return out_path
 
@@ -299,7 +302,27 @@ def _chunk_file(part: Path, k: int, i0: int, i1: int) -> Path:
     return part / f"chunk_{k:06d}_{i0}_{i1}.npz"
 
 
-def _run_chunks(cfg, part, client, progress):
+class _Fresh(dict):
+    """The arrays of the chunks this run computed and saved, by chunk file, up to
+    :data:`FRESH_MAX_BYTES`: the result is assembled from them rather than from their
+    files (reading back the 100 chunks of a 10^6-sample campaign took 0.5 s)."""
+
+    nbytes = 0
+
+    def keep(self, path: Path, arrays: dict) -> None:
+        size = sum(a.nbytes for a in arrays.values())
+        if self.nbytes + size <= FRESH_MAX_BYTES:
+            self[path] = arrays
+            self.nbytes += size
+
+
+FRESH_MAX_BYTES = 2**28
+"""The most bytes of computed chunks a run keeps for the result (a 10^6-sample Mars
+campaign's are about 190 MB: its peak resident memory went from 431 to 536 MiB); the rest
+is read back from their files, so a larger run's memory stays flat beyond it."""
+
+
+def _run_chunks(cfg, part, client, progress, fresh):
     todo = [(k, i0, i1) for k, i0, i1 in _chunks(cfg) if not _chunk_file(part, k, i0, i1).exists()]
     done = cfg.samples - sum(i1 - i0 for _, i0, i1 in todo)
     if not todo:
@@ -310,20 +333,65 @@ def _run_chunks(cfg, part, client, progress):
     try:
         if client is None:
             plan = _plan(cfg)
-            for k, i0, i1 in todo:
-                _save_chunk(_chunk_file(part, k, i0, i1), compute_chunk(cfg, i0, i1, plan=plan))
-                bar.update(i1 - i0)
+            per_sample_s = None
+            while todo:
+                batch = _next_batch(todo, per_sample_s)
+                del todo[:len(batch)]
+                i0, i1 = batch[0][1], batch[-1][2]
+                start = time.perf_counter()
+                arrays = compute_chunk(cfg, i0, i1, plan=plan)
+                per_sample_s = (time.perf_counter() - start) / (i1 - i0)
+                for k, c0, c1 in batch:
+                    path = _chunk_file(part, k, c0, c1)
+                    chunk = {name: a[c0 - i0:c1 - i0] for name, a in arrays.items()}
+                    _save_chunk(path, chunk)
+                    fresh.keep(path, chunk)
+                    bar.update(c1 - c0)
         else:
             from distributed import as_completed
             futures = {client.submit(chunk_task, cfg, i0, i1, pure=False): (k, i0, i1)
                        for k, i0, i1 in todo}
             for fut in as_completed(futures):
                 k, i0, i1 = futures[fut]
-                _save_chunk(_chunk_file(part, k, i0, i1), fut.result())  # written here, by the client
+                path = _chunk_file(part, k, i0, i1)
+                chunk = fut.result()
+                _save_chunk(path, chunk)  # written here, by the client
+                fresh.keep(path, chunk)
                 bar.update(i1 - i0)
                 del fut
     finally:
         bar.close()
+
+
+BATCH_S = 1.0
+"""About how long one kernel call of the serial runner may take [s]: consecutive chunks are
+computed together up to that (see :func:`_next_batch`), then saved one by one."""
+BATCH_MAX_SAMPLES = 2**17
+"""The most samples computed together (the rows and results of 2^17 samples take about
+60 MB)."""
+
+
+def _next_batch(todo, per_sample_s):
+    """The consecutive chunks at the head of ``todo`` that the serial runner computes in
+    one call: one at first, then as many as fit in :data:`BATCH_S` at the speed the last
+    call ran (at most :data:`BATCH_MAX_SAMPLES`).
+
+    Every chunk costs fixed work (sampling and kernel calls by soil group, the threads'
+    ends, which wait for the slower one): on the 10^6-sample Mars campaign in chunks of
+    10^4, 1.8 s of 19 against chunks of 5x10^4.  Chunks computed together are saved
+    one by one as before, and their numbers are the same: every row depends only on the
+    config, the seed and its index.  What a kill loses is the call in flight, about
+    BATCH_S of work."""
+    budget = BATCH_MAX_SAMPLES if per_sample_s is None else min(
+        BATCH_MAX_SAMPLES, BATCH_S / max(per_sample_s, 1e-12))
+    batch = [todo[0]]
+    if per_sample_s is None:
+        return batch
+    for k, i0, i1 in todo[1:]:
+        if i0 != batch[-1][2] or i1 - batch[0][1] > budget:
+            break
+        batch.append((k, i0, i1))
+    return batch
 
 
 def _resume_hint(part: Path) -> str:
@@ -376,9 +444,12 @@ def _drop_damaged_chunks(cfg, part) -> None:
             print(f"{path.name} is damaged ({exc}): computing it again", file=sys.stderr)
 
 
-def _load_chunks(cfg, part):
+def _load_chunks(cfg, part, fresh=None):
     for k, i0, i1 in _chunks(cfg):
         path = _chunk_file(part, k, i0, i1)
+        if fresh is not None and path in fresh:
+            yield i0, i1, fresh.pop(path)
+            continue
         try:
             arrays = _read_chunk(path, i1 - i0)
         except (OSError, ValueError) as exc:
@@ -516,8 +587,9 @@ def _max_halfwidth(cfg: CampaignConfig, part: Path) -> float:
     return worst
 
 
-def _assemble(cfg: CampaignConfig, part: Path, out_path: Path) -> None:
-    """Stream the chunks into one netCDF file, then rename it into place."""
+def _assemble(cfg: CampaignConfig, part: Path, out_path: Path, fresh=None) -> None:
+    """Stream the chunks into one netCDF file, then rename it into place; those in
+    ``fresh`` (a :class:`_Fresh`) from memory, the others from their files."""
     import h5netcdf
 
     from penrisk import __version__
@@ -546,7 +618,7 @@ def _assemble(cfg: CampaignConfig, part: Path, out_path: Path) -> None:
                     variables[name][lo:hi] = np.concatenate([a[name] for _, _, a in pending])
                 pending.clear()
 
-            for i0, i1, arrays in _load_chunks(cfg, part):
+            for i0, i1, arrays in _load_chunks(cfg, part, fresh):
                 cast = {}
                 for name, a in arrays.items():
                     if name == "sample":
