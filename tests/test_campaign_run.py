@@ -113,24 +113,40 @@ def test_chunks_computed_together_are_the_chunks_computed_alone(reference_run):
         alone = compute_chunk(cfg, i0, i0 + CHUNK)
         for k, a in alone.items():
             np.testing.assert_array_equal(together[k][i0:i0 + CHUNK], a, err_msg=k)
-    np.testing.assert_array_equal(together["depth_m"], ref["depth_m"][:3 * CHUNK])
+    for k, a in ref.items():  # and the runner's result (flags stored as int8)
+        np.testing.assert_array_equal(np.asarray(together[k]).astype(a.dtype), a[:3 * CHUNK],
+                                      err_msg=k)
+
+
+def test_a_run_assembles_from_kept_and_read_back_chunks_alike(reference_run, tmp_path,
+                                                                monkeypatch):
+    """The result is assembled from the chunks the run kept in memory, and from their files
+    beyond runner.FRESH_MAX_BYTES: here about two chunks' worth are kept."""
+    import penrisk.campaign.runner as runner
+
+    cfg_path, _, (ref, _) = reference_run
+    monkeypatch.setattr(runner, "FRESH_MAX_BYTES", 2 * 200 * CHUNK)
+    run_campaign(load_campaign(cfg_path), tmp_path / "k.nc", progress=False)
+    _assert_same(ref, _data(tmp_path / "k.nc")[0])
 
 
 def test_resume_after_kill_equals_uninterrupted_run(reference_run, tmp_path):
-    # Six times the reference run: the runner computes the chunks after the first few in
-    # calls of about a second, and the kill must land before the last of them.
-    cfg_path = _config(tmp_path, samples=6 * N, name="long")
+    # Twelve times the reference run: after its first two chunks the runner computes about
+    # a second of chunks per call, and the kill must land before the last call ends.
+    cfg_path = _config(tmp_path, samples=12 * N, name="long")
     out = tmp_path / "killed.nc"
     proc = subprocess.Popen([sys.executable, "-m", "penrisk", "run", str(cfg_path), "-o", str(out),
                              "--quiet"])
     part = partial_dir(out)
     deadline = time.time() + 120
-    while time.time() < deadline and len(list(part.glob("chunk_*.npz"))) < 2:
+    while (time.time() < deadline and proc.poll() is None
+           and len(list(part.glob("chunk_*.npz"))) < 2):
         time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before the kill"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     landed = len(list(part.glob("chunk_*.npz")))
-    assert 2 <= landed < 6 * N // CHUNK, "the kill should land mid-run"
+    assert 2 <= landed < 12 * N // CHUNK, "the kill should land mid-run"
     assert not out.exists()
     cfg = load_campaign(cfg_path)
     with pytest.raises(ResumeError, match="pass --resume to continue it"):

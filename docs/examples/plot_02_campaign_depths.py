@@ -2,8 +2,8 @@
 The depth distribution of a small campaign
 ==========================================
 
-A Monte Carlo campaign samples the uncertain inputs of many impacts, runs them in one
-kernel call per chunk and judges each against the mission's success criteria.  This one
+A Monte Carlo campaign samples the uncertain inputs of many impacts, runs them in
+parallel kernel calls (consecutive chunks together) and judges each against the mission's success criteria.  This one
 flies the Micro Mars Lander at 40-60 m/s onto two Mars terrains with uncertain soil
 coefficients; 400 samples take a few seconds (a real campaign takes 10^4-10^6, see
 :doc:`/campaigns`).

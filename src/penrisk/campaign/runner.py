@@ -282,6 +282,7 @@ def _run_locked(cfg, out_path, *, resume, overwrite, dask, progress, until_halfw
                 print(f"half-width {width:.4f} > {until_halfwidth}: growing to {grown} samples",
                       file=sys.stderr)
             cfg = cfg.with_overrides(samples=grown)
+            fresh.prune(_chunk_file(part, k, i0, i1) for k, i0, i1 in _chunks(cfg))
             _write_manifest(part, cfg)
     finally:
         if client is not None:
@@ -312,14 +313,20 @@ class _Fresh(dict):
     def keep(self, path: Path, arrays: dict) -> None:
         size = sum(a.nbytes for a in arrays.values())
         if self.nbytes + size <= FRESH_MAX_BYTES:
-            self[path] = arrays
+            # Copies: a chunk computed with others is a view that would hold them all.
+            self[path] = {name: np.array(a) for name, a in arrays.items()}
             self.nbytes += size
+
+    def prune(self, paths) -> None:
+        """Forget the chunks not among ``paths`` (a grown run names its last chunk anew)."""
+        for path in set(self) - set(paths):
+            self.nbytes -= sum(a.nbytes for a in self.pop(path).values())
 
 
 FRESH_MAX_BYTES = 2**28
 """The most bytes of computed chunks a run keeps for the result (a 10^6-sample Mars
-campaign's are about 190 MB: its peak resident memory went from 431 to 536 MiB); the rest
-is read back from their files, so a larger run's memory stays flat beyond it."""
+campaign's are about 190 MB: its peak resident memory went from 420 to 548-555 MiB); the
+rest is read back from their files, so a larger run's memory stays flat beyond it."""
 
 
 def _run_chunks(cfg, part, client, progress, fresh):
@@ -364,8 +371,8 @@ def _run_chunks(cfg, part, client, progress, fresh):
 
 
 BATCH_S = 1.0
-"""About how long one kernel call of the serial runner may take [s]: consecutive chunks are
-computed together up to that (see :func:`_next_batch`), then saved one by one."""
+"""About how long one ``compute_chunk`` call of the serial runner may take [s]: consecutive
+chunks are computed together up to that (see :func:`_next_batch`), then saved one by one."""
 BATCH_MAX_SAMPLES = 2**17
 """The most samples computed together (the rows and results of 2^17 samples take about
 60 MB)."""
@@ -376,17 +383,17 @@ def _next_batch(todo, per_sample_s):
     one call: one at first, then as many as fit in :data:`BATCH_S` at the speed the last
     call ran (at most :data:`BATCH_MAX_SAMPLES`).
 
-    Every chunk costs fixed work (sampling and kernel calls by soil group, the threads'
-    ends, which wait for the slower one): on the 10^6-sample Mars campaign in chunks of
+    Every chunk costs fixed work (sampling, one kernel call per kernel variant, i.e.
+    homogeneous ground and each number of layers, and the threads' ends, which wait for the
+    slower one): on the 10^6-sample Mars campaign in chunks of
     10^4, 1.8 s of 19 against chunks of 5x10^4.  Chunks computed together are saved
     one by one as before, and their numbers are the same: every row depends only on the
     config, the seed and its index.  What a kill loses is the call in flight, about
     BATCH_S of work."""
-    budget = BATCH_MAX_SAMPLES if per_sample_s is None else min(
-        BATCH_MAX_SAMPLES, BATCH_S / max(per_sample_s, 1e-12))
     batch = [todo[0]]
     if per_sample_s is None:
         return batch
+    budget = min(BATCH_MAX_SAMPLES, BATCH_S / max(per_sample_s, 1e-12))
     for k, i0, i1 in todo[1:]:
         if i0 != batch[-1][2] or i1 - batch[0][1] > budget:
             break
