@@ -198,9 +198,17 @@ missed 1e-4 m by up to 1.82 tolerances at the full share, none at half of it (th
 error 0.73 tolerances), for 2 % more steps on those impacts, 0.7 % on the campaign's
 homogeneous ground and 2 % on its layered terrains."""
 KINK_PAST = 1.01
-"""A step ended at a limiter kink, foreseen inside it (:func:`_foreseen_kink`) or retried to
-it (:func:`_lane_retry`), ends this many times the kink's time into it: just past, so that the kink falls at its
-end (where its error, which grows as ``th (1 - th)``, is small), not into the next step."""
+"""A step retried to a limiter kink (:func:`_lane_retry`) ends this many times the kink's
+time into it: just past, so that the kink falls at its end (where its error, which grows
+as ``th (1 - th)``, is small), not into the next step."""
+FORESEEN_PAST = 1.001
+"""A step shortened to a limiter kink foreseen inside it (:func:`_foreseen_kink`) ends
+this many times the kink's foreseen time into it.  The time is the root of the
+compression's Taylor quadratic, to one Newton step from its chord's, close enough that
+the step can end nearer it than a retry's :data:`KINK_PAST`: on 8000 of the Mars
+campaign's homogeneous rows, 245.8 steps tried per sample against 268.8 on the chord alone
+at 1.01 (254 with the Newton step at 1.01), the largest depth error against a 1e-6 s step
+0.31 tolerances at 1e-4 m (docs/model/numerics.md)."""
 ELASTIC_END_BAND = 1e-9
 """A compression offset within this fraction of the elastic range ``c_el`` of its end is at
 the end, not across it (the kink test after a step, :func:`_advance_lane`).
@@ -1097,6 +1105,15 @@ def _crossing(s0, s1, d0, d1, h):
 
 
 @jit(inline=lane_inline)
+def _newton_on_quadratic(s0, d1, d2, th):
+    """One Newton step from ``th`` towards the root of ``s0 + d1 th + d2 th^2 / 2`` on the
+    step's fraction ``th``; ``th`` itself where the step would leave ``(0, 1]`` (a flat or
+    turning quadratic, or none crossing)."""
+    nxt = th - (s0 + th * (d1 + 0.5 * d2 * th)) / (d1 + d2 * th)
+    return nxt if ((nxt > 0.0) & (nxt <= 1.0)) else th
+
+
+@jit(inline=lane_inline)
 def _foreseen_kink(c, e, cd, cdd, h, c_el, guard, k_ll, dk_el, k_stop, rate_scale):
     """The fraction of a step of ``h`` at which the first limiter kink its error estimate
     would reject lies, foreseen before the step; 2 where there is none.
@@ -1110,7 +1127,15 @@ def _foreseen_kink(c, e, cd, cdd, h, c_el, guard, k_ll, dk_el, k_stop, rate_scal
     kink error's factor without the compression rate and the step (``tau / (4 m_red
     tol)``: see the kink terms of :func:`_advance_lane`).  The chord of the quadratic
     shares one division over the three kinks (``c`` and ``e`` differ by the constant
-    ``delta``).
+    ``delta``); the picked kink's place is then refined by one Newton step on the
+    quadratic.  The
+    chord of a curved approach lands short of the crossing (the payload falling back onto
+    its seat while the primary decelerates), and a step that ended there met the kink again
+    in the next, shortened again: four or five steps a landing, each a little short.  The
+    tangent from the chord's root lands at or just past the crossing of a convex approach,
+    and the quadratic's own root is nearer the true one than the chord's: on 8000 of the
+    Mars campaign's homogeneous rows, 214.5 steps accepted and 31.3 rejected per sample
+    against 235.7 and 33.1 (with :data:`FORESEEN_PAST`).
 
     The stepped-to place need not be exact: a step that still holds a kink with too large
     an error is retried to it as before; one that ends just short meets the kink close to
@@ -1128,10 +1153,16 @@ def _foreseen_kink(c, e, cd, cdd, h, c_el, guard, k_ll, dk_el, k_stop, rate_scal
     elastic = ((e > c_el) != (e1 > c_el)) & (dk_el * rate * th_e * (1.0 - th_e) > 1.0)
     on_guard = ((c > -guard) != (c1 > -guard)) & (k_stop * rate * th_g * (1.0 - th_g) > 1.0)
     th = 2.0
+    sw = e
+    sw = e if (seat & (th_s < th)) else sw
     th = th_s if (seat & (th_s < th)) else th
+    sw = (e - c_el) if (elastic & (th_e < th)) else sw
     th = th_e if (elastic & (th_e < th)) else th
+    sw = (c + guard) if (on_guard & (th_g < th)) else sw
     th = th_g if (on_guard & (th_g < th)) else th
-    return th
+    # (The picked kink's place only: one division, not three.)
+    refined = _newton_on_quadratic(sw, h * cd, h * h * cdd, th)
+    return refined if th < 2.0 else th
 
 
 @jit(inline=lane_inline)
@@ -1225,7 +1256,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
                                  k_stop_, rate_scale)
         # (Only a kink that ends the step short: the shortened step keeps the turn cap,
         # H_MAX_S and the reach _needs_blend judged.)
-        th_kink = KINK_PAST * th_kink
+        th_kink = FORESEEN_PAST * th_kink
         h_kink = h * th_kink
         h = h_kink if (adapt & (th_kink < 1.0) & (h_kink > H_MIN_S)) else h
         # The branch's equilibrium, about which the step turns the compression (the
