@@ -205,8 +205,9 @@ FORESEEN_PAST = 1.001
 """A step shortened to a limiter kink foreseen inside it (:func:`_foreseen_kink`) ends
 this many times the kink's foreseen time into it.  The time is the root of the
 compression's Taylor quadratic, to one Newton step from its chord's, close enough that
-the step can end nearer it than a retry's :data:`KINK_PAST`: on 8000 of the Mars
-campaign's homogeneous rows, 245.8 steps tried per sample against 268.8 on the chord alone
+the step can end nearer it than a retry's :data:`KINK_PAST`: on the 8000 homogeneous rows
+of the Mars campaign's first 12 000 samples, 245.8 steps tried per impact against 268.8 on
+the chord alone
 at 1.01 (254 with the Newton step at 1.01), the largest depth error against a 1e-6 s step
 0.31 tolerances at 1e-4 m (docs/model/numerics.md)."""
 ELASTIC_END_BAND = 1e-9
@@ -1107,8 +1108,10 @@ def _crossing(s0, s1, d0, d1, h):
 @jit(inline=lane_inline)
 def _newton_on_quadratic(s0, d1, d2, th):
     """One Newton step from ``th`` towards the root of ``s0 + d1 th + d2 th^2 / 2`` on the
-    step's fraction ``th``; ``th`` itself where the step would leave ``(0, 1]`` (a flat or
-    turning quadratic, or none crossing)."""
+    step's fraction ``th``; ``th`` itself where the step would leave ``(0, 1]`` (or is not
+    a number).  A quadratic that turns between 0 and ``th`` may still send it far from
+    the crossing (about 1.5 % of random quadratics that cross once, by a second reading):
+    such a step is retried to the kink after it, as any, and costs a step, not accuracy."""
     nxt = th - (s0 + th * (d1 + 0.5 * d2 * th)) / (d1 + d2 * th)
     return nxt if ((nxt > 0.0) & (nxt <= 1.0)) else th
 
@@ -1128,14 +1131,14 @@ def _foreseen_kink(c, e, cd, cdd, h, c_el, guard, k_ll, dk_el, k_stop, rate_scal
     tol)``: see the kink terms of :func:`_advance_lane`).  The chord of the quadratic
     shares one division over the three kinks (``c`` and ``e`` differ by the constant
     ``delta``); the picked kink's place is then refined by one Newton step on the
-    quadratic.  The
-    chord of a curved approach lands short of the crossing (the payload falling back onto
-    its seat while the primary decelerates), and a step that ended there met the kink again
-    in the next, shortened again: four or five steps a landing, each a little short.  The
-    tangent from the chord's root lands at or just past the crossing of a convex approach,
-    and the quadratic's own root is nearer the true one than the chord's: on 8000 of the
-    Mars campaign's homogeneous rows, 214.5 steps accepted and 31.3 rejected per sample
-    against 235.7 and 33.1 (with :data:`FORESEEN_PAST`).
+    quadratic.  The chord of an approach that speeds up lands short of the crossing (the
+    payload falling back onto its seat while the primary decelerates), and a step that
+    ended there met the kink again in the next, shortened again: four or five steps a
+    landing, each a little short.  There the tangent from the chord's root lands at or
+    just past the crossing; where the chord lands past (an approach that slows down), the
+    tangent lands short, and the next step meets the kink near its start.  On the 8000
+    homogeneous rows of the Mars campaign's first 12 000 samples, 214.5 steps accepted and
+    31.3 rejected per impact against 235.7 and 33.1 (with :data:`FORESEEN_PAST`).
 
     The stepped-to place need not be exact: a step that still holds a kink with too large
     an error is retried to it as before; one that ends just short meets the kink close to
