@@ -6,9 +6,9 @@ every chunk is there, they are streamed into ``RESULT.nc`` (netCDF4 through h5ne
 written by this process only), which appears by an atomic rename; then the partial
 directory goes.  Killing the run at any moment therefore loses at most the chunks in
 flight (on one machine, the chunks computed together in about a second: see
-:func:`_next_batch`), and ``--resume`` continues from the chunks on disk.  Because every row depends
-only on the config, the seed and its index, the result's data variables equal an
-uninterrupted run's exactly, whatever the chunking, thread count or cluster.
+:func:`_next_batch`), and ``--resume`` continues from the chunks on disk.  Because every
+row depends only on the config, the seed and its index, the result's data variables equal
+an uninterrupted run's exactly, whatever the chunking, thread count or cluster.
 
 A run holds an OS lock (``flock``) on ``.RESULT.nc.lock`` beside the result while it runs:
 a second run (or ``--resume``) of the same result is refused naming the live run's pid, and
@@ -308,7 +308,9 @@ class _Fresh(dict):
     :data:`FRESH_MAX_BYTES`: the result is assembled from them rather than from their
     files (reading back the 100 chunks of a 10^6-sample campaign took 0.5 s)."""
 
-    nbytes = 0
+    def __init__(self):
+        super().__init__()
+        self.nbytes = 0
 
     def keep(self, path: Path, arrays: dict) -> None:
         size = sum(a.nbytes for a in arrays.values())
@@ -385,11 +387,10 @@ def _next_batch(todo, per_sample_s):
 
     Every chunk costs fixed work (sampling, one kernel call per kernel variant, i.e.
     homogeneous ground and each number of layers, and the threads' ends, which wait for the
-    slower one): on the 10^6-sample Mars campaign in chunks of
-    10^4, 1.8 s of 19 against chunks of 5x10^4.  Chunks computed together are saved
-    one by one as before, and their numbers are the same: every row depends only on the
-    config, the seed and its index.  What a kill loses is the call in flight, about
-    BATCH_S of work."""
+    slower one): on the 10^6-sample Mars campaign in chunks of 10^4, 1.8 s of 19 against
+    chunks of 5x10^4.  Chunks computed together are saved one by one as before, and their
+    numbers are the same: every row depends only on the config, the seed and its index.
+    What a kill loses is the call in flight, about BATCH_S of work."""
     batch = [todo[0]]
     if per_sample_s is None:
         return batch

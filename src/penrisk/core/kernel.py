@@ -207,9 +207,8 @@ this many times the kink's foreseen time into it.  The time is the root of the
 compression's Taylor quadratic, to one Newton step from its chord's, close enough that
 the step can end nearer it than a retry's :data:`KINK_PAST`: on the 8000 homogeneous rows
 of the Mars campaign's first 12 000 samples, 245.8 steps tried per impact against 268.8 on
-the chord alone
-at 1.01 (254 with the Newton step at 1.01), the largest depth error against a 1e-6 s step
-0.31 tolerances at 1e-4 m (docs/model/numerics.md)."""
+the chord alone at 1.01 (254 with the Newton step at 1.01), the largest depth error
+against a 1e-6 s step 0.31 tolerances at 1e-4 m (docs/model/numerics.md)."""
 ELASTIC_END_BAND = 1e-9
 """A compression offset within this fraction of the elastic range ``c_el`` of its end is at
 the end, not across it (the kink test after a step, :func:`_advance_lane`).
