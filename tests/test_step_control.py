@@ -399,3 +399,31 @@ def test_a_crushing_limiter_retries_no_step_for_its_plateau():
     np.testing.assert_array_equal(out, serial)  # the kernel's own loop, pass by pass
     assert on_plateau >= 5, on_plateau  # the limiter crushes over several steps
     assert at_plateau == 0, f"{at_plateau} steps retried for the crush plateau's rounding"
+
+
+@pytest.mark.parametrize("cd, cdd", [(0.0, 100.0), (0.1, 10.0), (0.05, 200.0)])
+def test_a_foreseen_landing_on_the_seat_is_placed_at_or_just_past_it(cd, cdd):
+    """A payload falling back onto its seat closes the gap ``-e`` along a convex quadratic
+    (``cdd > 0``: the primary decelerates under it).  The foresight must end the step at
+    or just past the landing, whose time is the quadratic's root here (by the quadratic
+    formula, not by the kernel): the chord of the quadratic alone lands short, and every
+    step that ended there met the kink again in the next (docs/model/numerics.md)."""
+    k = penrisk.BASELINE.kernel
+    e0, h = -1e-4, 2e-3  # a 0.1 mm gap, a 2 ms step
+    t_land = (-cd + np.sqrt(cd * cd - 2.0 * cdd * e0)) / cdd
+    assert 0.0 < t_land < h
+    c_el, guard, k_ll = 1.5e-3, 0.01, 1.6e7  # the kink error large: the seat is foreseen
+    th = k._foreseen_kink(0.0, e0, cd, cdd, h, c_el, guard, k_ll, k_ll, 1e8, 1e9)
+    e1 = e0 + h * (cd + 0.5 * h * cdd)
+    chord = e0 / (e0 - e1)
+    assert chord * h < t_land  # what the foresight took before: short
+    # At or past it (the tangent of a convex approach), and at most half as far from it as
+    # the chord: 0.21, 0.002 and 0.29 of the chord's miss in these three cases (the nearer
+    # to straight, the nearer to exact); a kink error still too large there is a retry's.
+    miss = t_land - chord * h
+    assert t_land <= th * h <= t_land + 0.5 * miss, (th * h, t_land)
+    if cdd * h < 0.5 * cd:  # nearly straight (the second case)
+        assert th * h - t_land < 0.01 * miss
+    # no landing within the step: nothing foreseen
+    assert k._foreseen_kink(0.0, e0, cd, cdd, 0.5 * t_land, c_el, guard, k_ll, k_ll, 1e8,
+                            1e9) == 2.0

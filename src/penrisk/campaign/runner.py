@@ -306,7 +306,8 @@ def _chunk_file(part: Path, k: int, i0: int, i1: int) -> Path:
 class _Fresh(dict):
     """The arrays of the chunks this run computed and saved, by chunk file, up to
     :data:`FRESH_MAX_BYTES`: the result is assembled from them rather than from their
-    files (reading back the 100 chunks of a 10^6-sample campaign took 0.5 s)."""
+    files (reading back the 100 chunks of a 10^6-sample campaign took 0.8 s under
+    cProfile)."""
 
     def __init__(self):
         super().__init__()

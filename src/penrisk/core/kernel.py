@@ -1155,8 +1155,7 @@ def _foreseen_kink(c, e, cd, cdd, h, c_el, guard, k_ll, dk_el, k_stop, rate_scal
     elastic = ((e > c_el) != (e1 > c_el)) & (dk_el * rate * th_e * (1.0 - th_e) > 1.0)
     on_guard = ((c > -guard) != (c1 > -guard)) & (k_stop * rate * th_g * (1.0 - th_g) > 1.0)
     th = 2.0
-    sw = e
-    sw = e if (seat & (th_s < th)) else sw
+    sw = e  # the seat's, unless a kink below comes first
     th = th_s if (seat & (th_s < th)) else th
     sw = (e - c_el) if (elastic & (th_e < th)) else sw
     th = th_e if (elastic & (th_e < th)) else th
