@@ -223,8 +223,8 @@ def test_batch_results_do_not_depend_on_threads_or_split():
 
 
 def test_the_batch_is_dealt_to_the_threads_of_the_call():
-    """run_batch deals its rows to as many blocks as numba runs threads at the call.  The
-    count was a constant of the compiled kernel, numba's thread count when it compiled:
+    """run_batch runs as many lane sets as numba runs threads at the call.  The count was
+    a constant of the compiled kernel, numba's thread count when it compiled:
     a kernel first compiled under NUMBA_NUM_THREADS=1 ran every later campaign from the
     disk cache in one block, on one core (a 10^6-sample Mars campaign's kernel at half
     speed), and a cache warmed on a small machine used no more cores of a larger one."""
@@ -255,9 +255,9 @@ def test_the_batch_is_dealt_to_the_threads_of_the_call():
         numba.set_num_threads(n0)
     blocks, full = run()
     assert one_blocks == (1, 1)
-    assert blocks == (n0, n0)  # 24 rows of each kind: one block of each per thread
+    assert blocks == (n0, n0)  # one lane set of each kind per thread
     np.testing.assert_array_equal(one, full)
-    # more blocks than threads, to any count: the deal never changes a result
+    # more lane sets than threads, to any count: which lane takes a row never changes it
     dealt, more = run(threads=5)
     assert dealt == 5
     np.testing.assert_array_equal(more[24:], full[24:])

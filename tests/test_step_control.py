@@ -375,8 +375,9 @@ def test_a_crushing_limiter_retries_no_step_for_its_plateau():
     rows = penrisk.impact_row(impact)[None, :]
     index, slot, traces = np.arange(1), np.full(1, -1), np.zeros((0, 1, N_TRACE))
     out, trace_len = np.zeros((1, N_OUTPUTS)), np.zeros(0, dtype=np.int64)
-    S, C, R, pulse, lane_k, lane_slot, lane_rec, no_trace, taken, active = k._lanes_start(
-        rows, index, 2.0, slot, traces, 1)
+    taken = np.zeros(1, dtype=np.int64)  # the position of the next impact to take
+    S, C, R, pulse, lane_k, lane_slot, lane_rec, no_trace, active = k._lanes_start(
+        rows, index, 2.0, slot, traces, 1, taken)
     c_el, stroke = C[k.C_CEL * W], C[k.C_STROKE * W]
     on_plateau = at_plateau = 0
     while active > 0:
@@ -391,9 +392,9 @@ def test_a_crushing_limiter_retries_no_step_for_its_plateau():
         at_plateau += (crushing and S[k.S_RETRY * W] == 1.0
                        and abs(S[k.S_SW0 * W]) < 1e-10 * c_el)
         if n_events:
-            taken, active = k._lanes_events(rows, index, 2.0, out, slot, traces, 1, trace_len,
-                                            S, C, R, pulse, lane_k, lane_slot, lane_rec,
-                                            no_trace, taken, active)
+            active = k._lanes_events(rows, index, 2.0, out, slot, traces, 1, trace_len, S, C,
+                                     R, pulse, lane_k, lane_slot, lane_rec, no_trace, taken,
+                                     active)
     serial = np.zeros((1, N_OUTPUTS))
     k.run_serial(rows, 2.0, serial)
     np.testing.assert_array_equal(out, serial)  # the kernel's own loop, pass by pass

@@ -246,3 +246,29 @@ def select(typingctx, cond, if_true, if_false):
         return builder.select(args[0], args[1], args[2])
 
     return sig, codegen
+
+
+@intrinsic
+def fetch_add(typingctx, counter, increment):
+    """``counter[0] += increment``, atomically; returns the value before (LLVM's
+    ``atomicrmw add``, sequentially consistent).
+
+    The threads of :func:`penrisk.core.kernel.run_batch_adaptive` take their impacts from
+    one shared position this way: numba's ``prange`` deals its iterations out before the
+    loop starts (``numba.set_parallel_chunksize`` does not change that under the OpenMP
+    layer), so a thread slowed by costly impacts, or by another process, held the others
+    waiting at the end of every batch."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64
+            and counter.ndim == 1 and isinstance(increment, types.Integer)):
+        return None
+    sig = types.int64(counter, types.int64)
+
+    def codegen(context, builder, signature, args):
+        from numba.core import cgutils
+
+        array = context.make_array(signature.args[0])(context, builder, args[0])
+        first = cgutils.get_item_pointer(context, builder, signature.args[0], array,
+                                         [context.get_constant(types.intp, 0)])
+        return builder.atomic_rmw("add", first, args[1], "seq_cst")
+
+    return sig, codegen

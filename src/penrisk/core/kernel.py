@@ -42,7 +42,7 @@ import numpy as np
 import numba as _numba
 from numba import prange
 
-from penrisk.core.jit import jit, lane_inline, select
+from penrisk.core.jit import fetch_add, jit, lane_inline, select
 
 from penrisk.core.forces import PULSE_BINS
 from penrisk.core.forces import pulse_add as _pulse_add
@@ -1966,10 +1966,10 @@ def _lane_take(rows, index, k, j, t_max, S, C, R, pulse, lane_k, lane_slot,
 
 
 @jit
-def _lanes_start(rows, index, t_max, trace_slot, traces, trace_stride):
+def _lanes_start(rows, index, t_max, trace_slot, traces, trace_stride, taken):
     """The lanes of :func:`run_lanes_fixed` / :func:`run_lanes_adaptive` filled with the
-    first ``LANES`` impacts of ``index``: ``(S, C, R, pulse, lane_k, lane_slot, lane_rec,
-    no_trace, taken, active)``."""
+    next ``LANES`` impacts of ``index`` (``taken[0]``, shared by the threads, is the next
+    one's position): ``(S, C, R, pulse, lane_k, lane_slot, lane_rec, no_trace, active)``."""
     W = LANES
     n = index.shape[0]
     S = np.zeros(N_STATE * W)
@@ -1980,23 +1980,23 @@ def _lanes_start(rows, index, t_max, trace_slot, traces, trace_stride):
     lane_slot = np.full(W, -1, dtype=np.int64)  # its trace slot, -1: none
     lane_rec = np.zeros(W, dtype=np.int64)      # its trace records so far
     no_trace = np.zeros((0, N_TRACE))
-    taken = 0
     active = 0
     for j in range(W):
         _lane_idle(j, S, C, R)
-        if taken < n:
-            _lane_take(rows, index, taken, j, t_max, S, C, R, pulse, lane_k,
+        k = fetch_add(taken, 1)
+        if k < n:
+            _lane_take(rows, index, k, j, t_max, S, C, R, pulse, lane_k,
                        lane_slot, lane_rec, trace_slot, traces, no_trace, trace_stride)
-            taken += 1
             active += 1
-    return S, C, R, pulse, lane_k, lane_slot, lane_rec, no_trace, taken, active
+    return S, C, R, pulse, lane_k, lane_slot, lane_rec, no_trace, active
 
 
 @jit
 def _lanes_events(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len, S, C,
                   R, pulse, lane_k, lane_slot, lane_rec, no_trace, taken, active):
-    """The scalar pass over the lanes that flagged an event in their last step; returns
-    ``(taken, active)``."""
+    """The scalar pass over the lanes that flagged an event in their last step; a lane whose
+    impact ended takes the next of ``index`` (see :func:`_lanes_start`).  Returns the
+    number of lanes still active."""
     W = LANES
     n = index.shape[0]
     for j in range(W):
@@ -2043,15 +2043,15 @@ def _lanes_events(rows, index, t_max, out, trace_slot, traces, trace_stride, tra
                 lane_rec[j] += 1
             trace_len[slot] = lane_rec[j]
         _lane_finish(out[i], S, C, j, pulse[j])
-        if taken < n:
-            _lane_take(rows, index, taken, j, t_max, S, C, R, pulse, lane_k,
+        k = fetch_add(taken, 1)
+        if k < n:
+            _lane_take(rows, index, k, j, t_max, S, C, R, pulse, lane_k,
                        lane_slot, lane_rec, trace_slot, traces, no_trace, trace_stride)
-            taken += 1
         else:
             lane_k[j] = -1
             _lane_idle(j, S, C, R)
             active -= 1
-    return taken, active
+    return active
 
 
 # The fixed-step and the step-controlled lane loops have entry points of their own, down to
@@ -2060,7 +2060,8 @@ def _lanes_events(rows, index, t_max, out, trace_slot, traces, trace_stride, tra
 # loop, the larger of the two (18 s of a variant's 60 s compile), nor the other way round.
 
 @jit
-def run_lanes_fixed(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len):
+def run_lanes_fixed(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len,
+                    taken):
     """Integrate rows ``index[k]`` of ``rows`` on their fixed steps, ``LANES`` impacts at a
     time, into ``out``.
 
@@ -2071,8 +2072,8 @@ def run_lanes_fixed(rows, index, t_max, out, trace_slot, traces, trace_stride, t
     (for an impact that diverged, its runaway state); ``trace_len[slot]`` receives the
     number written.  ``t_max > 0``: every impact takes at least one step.
     """
-    (S, C, R, pulse, lane_k, lane_slot, lane_rec, no_trace, taken, active) = _lanes_start(
-        rows, index, t_max, trace_slot, traces, trace_stride)
+    (S, C, R, pulse, lane_k, lane_slot, lane_rec, no_trace, active) = _lanes_start(
+        rows, index, t_max, trace_slot, traces, trace_stride, taken)
     weighted = _any_blend(S)
     while active > 0:
         if weighted:
@@ -2081,17 +2082,18 @@ def run_lanes_fixed(rows, index, t_max, out, trace_slot, traces, trace_stride, t
             n_events, n_blend = _lanes_advance_fixed_unweighted(S, C, R, pulse)
         weighted = n_blend > 0
         if n_events > 0:
-            taken, active = _lanes_events(rows, index, t_max, out, trace_slot, traces,
-                                          trace_stride, trace_len, S, C, R, pulse, lane_k,
-                                          lane_slot, lane_rec, no_trace, taken, active)
+            active = _lanes_events(rows, index, t_max, out, trace_slot, traces, trace_stride,
+                                   trace_len, S, C, R, pulse, lane_k, lane_slot, lane_rec,
+                                   no_trace, taken, active)
             weighted = _any_blend(S)
 
 
 @jit
-def run_lanes_adaptive(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len):
+def run_lanes_adaptive(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len,
+                       taken):
     """:func:`run_lanes_fixed` for rows under step control (``depth_tol_m > 0``)."""
-    (S, C, R, pulse, lane_k, lane_slot, lane_rec, no_trace, taken, active) = _lanes_start(
-        rows, index, t_max, trace_slot, traces, trace_stride)
+    (S, C, R, pulse, lane_k, lane_slot, lane_rec, no_trace, active) = _lanes_start(
+        rows, index, t_max, trace_slot, traces, trace_stride, taken)
     weighted = _any_blend(S)
     while active > 0:
         if weighted:
@@ -2100,36 +2102,23 @@ def run_lanes_adaptive(rows, index, t_max, out, trace_slot, traces, trace_stride
             n_events, n_blend = _lanes_advance_adaptive_unweighted(S, C, R, pulse)
         weighted = n_blend > 0
         if n_events > 0:
-            taken, active = _lanes_events(rows, index, t_max, out, trace_slot, traces,
-                                          trace_stride, trace_len, S, C, R, pulse, lane_k,
-                                          lane_slot, lane_rec, no_trace, taken, active)
+            active = _lanes_events(rows, index, t_max, out, trace_slot, traces, trace_stride,
+                                   trace_len, S, C, R, pulse, lane_k, lane_slot, lane_rec,
+                                   no_trace, taken, active)
             weighted = _any_blend(S)
 
 
-@jit
-def _blocks(m, threads):
-    """How many blocks :func:`run_batch_fixed` cuts ``m`` rows into on ``threads`` threads:
-    up to 8 per thread while each keeps at least 8 impacts per lane; a smaller batch gets
-    one per thread."""
-    per_thread = m // (threads * 8 * LANES)
-    per_thread = 1 if per_thread < 1 else (8 if per_thread > 8 else per_thread)
-    return threads * per_thread
-
-
-@jit(parallel=True)
+@jit(parallel=True, nogil=True)
 def run_batch_fixed(rows, t_max, trace_slot, traces, trace_stride, out, trace_len, threads):
     """The fixed-step rows of ``rows`` (``depth_tol_m == 0``) in parallel on ``threads``
     threads (see :func:`run_batch`); the other rows are left alone.  Returns the number
-    of blocks dealt."""
-    m = rows.shape[0]
-    n_blocks = _blocks(m, threads)
-    for b in prange(n_blocks):
-        index = np.arange(b, m, n_blocks)
-        index = index[rows[index, DEPTH_TOL] == 0.0]
-        if index.shape[0] > 0:
-            run_lanes_fixed(rows, index, t_max, out, trace_slot, traces, trace_stride,
-                            trace_len)
-    return n_blocks
+    of lane sets run (one per thread)."""
+    index = np.flatnonzero(rows[:, DEPTH_TOL] == 0.0)
+    taken = np.zeros(1, dtype=np.int64)
+    for b in prange(threads):
+        run_lanes_fixed(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len,
+                        taken)
+    return threads
 
 
 @jit
@@ -2139,32 +2128,31 @@ def _costly_first(rows):
     rock wider than the body rides on the nose and stops the probe within centimetres,
     where its bottomed payload rattles on between hard stop and guard.  On the shipped Mars
     campaign the 3.5 % of impacts that meet a rock of 0.5 m or more take 6.5 times the mean
-    number of steps, and the 0.1 % costliest 20 to 44 times.  A lane set that takes its
-    costly impacts first ends on cheap ones, beside fewer idle lanes."""
+    number of steps, and the 0.1 % costliest 20 to 44 times.  Lanes that take the costly
+    impacts first end on cheap ones, beside fewer idle lanes."""
     return np.argsort(-(rows[:, ROCK_D] / rows[:, DIAM]), kind="mergesort")
 
 
-@jit(parallel=True)
+@jit(parallel=True, nogil=True)
 def run_batch_adaptive(rows, t_max, trace_slot, traces, trace_stride, out, trace_len, threads):
     """The rows of ``rows`` under step control (``depth_tol_m > 0``) in parallel on
     ``threads`` threads (see :func:`run_batch`); the other rows are left alone.  Returns
-    the number of blocks dealt.
+    the number of lane sets run (one per thread).
 
-    The rows are dealt like cards in the order of :func:`_costly_first`, one block per
-    thread: each thread's lanes then start on like shares of the costly impacts and end
-    on cheap ones.  (Dealt in their own order, up to eight blocks a thread as on a fixed
-    step, a block ended beside lanes left idle by a costly impact taken late: 10 % of the
-    Mars campaign's time on one thread and on two.)"""
-    m = rows.shape[0]
-    n_blocks = threads
+    Every lane of every thread takes the next impact in the order of :func:`_costly_first`
+    from one shared position (:func:`penrisk.core.jit.fetch_add`) as its own ends: the
+    threads take the costly impacts first, between them, and end together, within an
+    impact, on cheap ones.  (Dealt out before the start, as ``prange`` deals, one block a
+    thread in that order, the threads ended a batch up to a tenth apart: a thread that
+    drew more costly impacts, or shared its core with another process or with the next
+    batch's sampling, held the other waiting.)"""
     order = _costly_first(rows)
-    for b in prange(n_blocks):
-        index = order[b::n_blocks]
-        index = index[rows[index, DEPTH_TOL] > 0.0]
-        if index.shape[0] > 0:
-            run_lanes_adaptive(rows, index, t_max, out, trace_slot, traces, trace_stride,
-                               trace_len)
-    return n_blocks
+    index = order[rows[order, DEPTH_TOL] > 0.0]
+    taken = np.zeros(1, dtype=np.int64)
+    for b in prange(threads):
+        run_lanes_adaptive(rows, index, t_max, out, trace_slot, traces, trace_stride,
+                           trace_len, taken)
+    return threads
 
 
 def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
@@ -2172,15 +2160,15 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
 
     ``trace_slot[i]`` is the index into ``traces`` (``(n_slots, n_records, N_TRACE)``) for
     the rows whose time series are wanted and -1 for the others; ``trace_len[slot]``
-    receives the number of records written.  ``out`` is ``(n, N_OUTPUTS)``.  The rows are
-    dealt to blocks like cards (block ``b`` takes rows ``b, b + n_blocks, ...``; under step
-    control in the order of :func:`_costly_first`), so every block holds a like mix of slow
-    and fast impacts even in a batch sorted by cost, and each block runs through
-    :func:`run_lanes_fixed` on one thread (its fixed-step rows), or
-    :func:`run_lanes_adaptive` (its rows under step control).  Returns the number of
-    blocks of each, ``(fixed, controlled)`` (0 for a kind the batch has none of).
+    receives the number of records written.  ``out`` is ``(n, N_OUTPUTS)``.  Each thread runs
+    one lane set, :func:`run_lanes_fixed` for the fixed-step rows and then
+    :func:`run_lanes_adaptive` for the rows under step control (in the order of
+    :func:`_costly_first`), and every lane of every thread takes the next row from one
+    shared position as its impact ends, so the threads end together whatever the mix of
+    slow and fast impacts.  Returns the number of lane sets of each, ``(fixed,
+    controlled)`` (0 for a kind the batch has none of).  The kernel releases the GIL.
 
-    The blocks follow the threads numba runs on at the call (``numba.get_num_threads()``,
+    The lane sets follow the threads numba runs on at the call (``numba.get_num_threads()``,
     which ``numba.set_num_threads`` lowers).  They used to be a constant of the compiled
     kernel, its thread count when it compiled: a kernel first compiled under
     ``NUMBA_NUM_THREADS=1`` then ran every later campaign from the disk cache in one block,
@@ -2206,7 +2194,7 @@ def run_serial_fixed(rows, t_max, out):
     index = np.arange(n)
     run_lanes_fixed(rows, index[rows[:, DEPTH_TOL] == 0.0], t_max, out,
                     np.full(n, -1, dtype=np.int64), np.zeros((0, 1, N_TRACE)), 1,
-                    np.zeros(0, dtype=np.int64))
+                    np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64))
 
 
 @jit
@@ -2215,7 +2203,7 @@ def run_serial_adaptive(rows, t_max, out):
     index = _costly_first(rows)
     run_lanes_adaptive(rows, index[rows[index, DEPTH_TOL] > 0.0], t_max, out,
                        np.full(n, -1, dtype=np.int64), np.zeros((0, 1, N_TRACE)), 1,
-                       np.zeros(0, dtype=np.int64))
+                       np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64))
 
 
 def run_serial(rows, t_max, out):
