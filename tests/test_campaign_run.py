@@ -130,6 +130,42 @@ def test_a_run_assembles_from_kept_and_read_back_chunks_alike(reference_run, tmp
     _assert_same(ref, _data(tmp_path / "k.nc")[0])
 
 
+def test_a_fault_in_the_sampling_ahead_stops_the_run_and_keeps_the_chunks_before(
+        reference_run, tmp_path, monkeypatch):
+    """The serial runner samples the next batch on a second thread while the kernel runs
+    (runner._run_serial): a fault there is the run's error, raised in the caller's thread,
+    every batch before it is kept for --resume, and nothing is left running."""
+    import threading
+
+    import penrisk.campaign.runner as runner
+
+    cfg_path, _, (ref, _) = reference_run
+    cfg = load_campaign(cfg_path)
+    assert cfg.solver.adaptive  # sampled ahead: the shipped campaign runs under step control
+    real, threads, faulty = runner.sample_rows, [], []
+
+    def sample_rows(cfg_, i0, i1, plan):
+        threads.append(threading.current_thread().name)
+        if i0 <= 3 * CHUNK < i1:  # the batch that holds the fourth chunk
+            faulty.append(i0)
+            raise MemoryError(f"samples {i0}..{i1 - 1}")
+        return real(cfg_, i0, i1, plan)
+
+    monkeypatch.setattr(runner, "sample_rows", sample_rows)
+    out = tmp_path / "faulty.nc"
+    with pytest.raises(MemoryError, match="samples "):
+        run_campaign(cfg, out, progress=False)
+    assert threads[0] == threading.current_thread().name  # the first batch, before any kernel
+    assert len(threads) >= 3 and all(t.startswith("penrisk-sampling") for t in threads[1:])
+    assert not any(t.name.startswith("penrisk-sampling") for t in threading.enumerate())
+    assert not out.exists()
+    kept = len(list(partial_dir(out).glob("chunk_*.npz")))
+    assert kept == faulty[0] // CHUNK >= 2  # every chunk of the batches before the fault
+    monkeypatch.setattr(runner, "sample_rows", real)
+    run_campaign(cfg, out, resume=True, progress=False)
+    _assert_same(ref, _data(out)[0])
+
+
 def test_resume_after_kill_equals_uninterrupted_run(reference_run, tmp_path):
     # Twelve times the reference run: after its first two chunks the runner computes about
     # a second of chunks per call, and the kill must land before the last call ends.

@@ -140,9 +140,15 @@ def compute_chunk(cfg: CampaignConfig, i0: int, i1: int, parallel: bool = True,
 
     ``u`` replaces the sampler's unit-cube rows (the sensitivity analysis brings its own).
     """
-    sample = sample_rows(cfg, i0, i1, plan, u)
+    return run_sample(cfg, sample_rows(cfg, i0, i1, plan, u), parallel)
+
+
+def run_sample(cfg: CampaignConfig, sample: ChunkSample, parallel: bool = True
+               ) -> dict[str, np.ndarray]:
+    """Run a chunk's samples (:func:`sample_rows`) and judge each landing: the second half
+    of :func:`compute_chunk`, which the serial runner calls while the next chunk is sampled."""
     groups, out = sample.groups, sample.sampled
-    n = i1 - i0
+    n = len(out["sample"])
     for group in groups:
         # Labels name the samples in a refused fixed step's message; under step control
         # nothing is refused, and 10^6 of them took 0.8 s to format.

@@ -36,7 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from penrisk.campaign.config import CampaignConfig, off_vertical_inputs
-from penrisk.campaign.engine import FAILURE_MODES, Plan, compute_chunk, variable_attrs
+from penrisk.campaign.engine import (FAILURE_MODES, Plan, compute_chunk, run_sample, sample_rows,
+                                     variable_attrs)
 from penrisk.core.quantities import dataset_attrs
 from penrisk.io.progress import compile_notice, progress_bar
 from penrisk.errors import InputError
@@ -342,21 +343,7 @@ def _run_chunks(cfg, part, client, progress, fresh):
     bar = progress_bar(cfg.samples, cfg.name, enabled=progress, initial=done)
     try:
         if client is None:
-            plan = _plan(cfg)
-            per_sample_s = None
-            while todo:
-                batch = _next_batch(todo, per_sample_s)
-                del todo[:len(batch)]
-                i0, i1 = batch[0][1], batch[-1][2]
-                start = time.perf_counter()
-                arrays = compute_chunk(cfg, i0, i1, plan=plan)
-                per_sample_s = (time.perf_counter() - start) / (i1 - i0)
-                for k, c0, c1 in batch:
-                    path = _chunk_file(part, k, c0, c1)
-                    chunk = {name: a[c0 - i0:c1 - i0] for name, a in arrays.items()}
-                    _save_chunk(path, chunk)
-                    fresh.keep(path, chunk)
-                    bar.update(c1 - c0)
+            _run_serial(cfg, part, todo, bar, fresh)
         else:
             from distributed import as_completed
             futures = {client.submit(chunk_task, cfg, i0, i1, pure=False): (k, i0, i1)
@@ -373,9 +360,65 @@ def _run_chunks(cfg, part, client, progress, fresh):
         bar.close()
 
 
+def _run_serial(cfg, part, todo, bar, fresh):
+    """The chunks of ``todo`` on this machine, in batches (:func:`_next_batch`), each batch
+    sampled on a second thread while the kernel runs the one before.
+
+    Sampling is NumPy and SciPy work on one core (1.75 s of a 10^6-sample Mars campaign,
+    a tenth of its time), which left the other core idle; the vertical kernel releases
+    the GIL and its threads share the work as they go (:func:`penrisk.core.kernel.run_batch`),
+    so the sampling now fills the time the kernel's threads leave.  Sampled ahead are the
+    campaigns under step control on vertical impacts only: on a fixed step, sampling
+    measures each sample's stability limit, with the effects' parallel kernel where there
+    are effects, which must not run beside another parallel kernel; the planar kernels
+    hold the GIL.  The results do not depend on it (every row is a function of the config,
+    the seed and its index alone), and a kill loses no more than before: the batch in
+    flight, and the next one's samples."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    plan = _plan(cfg)
+    ahead = cfg.solver.adaptive and not off_vertical_inputs(cfg)
+    per_sample_s = None
+
+    def take():
+        batch = _next_batch(todo, per_sample_s)
+        del todo[:len(batch)]
+        return batch
+
+    def sampled(batch):
+        return sample_rows(cfg, batch[0][1], batch[-1][2], plan)
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="penrisk-sampling") as pool:
+        batch = take()
+        coming = None
+        try:
+            sample = sampled(batch)
+            while batch:
+                following = take() if todo else []
+                if following and ahead:
+                    coming = pool.submit(sampled, following)
+                i0, i1 = batch[0][1], batch[-1][2]
+                start = time.perf_counter()
+                arrays = run_sample(cfg, sample)
+                per_sample_s = (time.perf_counter() - start) / (i1 - i0)
+                for k, c0, c1 in batch:
+                    path = _chunk_file(part, k, c0, c1)
+                    chunk = {name: a[c0 - i0:c1 - i0] for name, a in arrays.items()}
+                    _save_chunk(path, chunk)
+                    fresh.keep(path, chunk)
+                    bar.update(c1 - c0)
+                batch = following
+                if batch:
+                    sample = coming.result() if ahead else sampled(batch)
+                coming = None
+        finally:
+            if coming is not None:
+                coming.cancel()
+
+
 BATCH_S = 1.0
-"""About how long one ``compute_chunk`` call of the serial runner may take [s]: consecutive
-chunks are computed together up to that (see :func:`_next_batch`), then saved one by one."""
+"""About how long the serial runner's kernel may run on one batch [s]: consecutive chunks
+are computed together up to that (see :func:`_next_batch`), then saved one by one."""
 BATCH_MAX_SAMPLES = 2**17
 """The most samples computed together (the rows and results of 2^17 samples take about
 60 MB)."""
@@ -383,15 +426,16 @@ BATCH_MAX_SAMPLES = 2**17
 
 def _next_batch(todo, per_sample_s):
     """The consecutive chunks at the head of ``todo`` that the serial runner computes in
-    one call: one at first, then as many as fit in :data:`BATCH_S` at the speed the last
-    call ran (at most :data:`BATCH_MAX_SAMPLES`).
+    one call: one at first, then as many as fit in :data:`BATCH_S` at ``per_sample_s``,
+    the speed a call before ran (at most :data:`BATCH_MAX_SAMPLES`; the runner chooses
+    each batch as the kernel starts on the one before, to sample it meanwhile).
 
     Every chunk costs fixed work (sampling, one kernel call per kernel variant, i.e.
-    homogeneous ground and each number of layers, and the threads' ends, which wait for the
-    slower one): on the 10^6-sample Mars campaign in chunks of 10^4, 1.8 s of 19 against
-    chunks of 5x10^4.  Chunks computed together are saved one by one as before, and their
-    numbers are the same: every row depends only on the config, the seed and its index.
-    What a kill loses is the call in flight, about BATCH_S of work."""
+    homogeneous ground and each number of layers, and the threads' ends, which then waited
+    for the slower one): on the 10^6-sample Mars campaign in chunks of 10^4, 1.8 s of 19
+    against chunks of 5x10^4.  Chunks computed together are saved one by one as before,
+    and their numbers are the same: every row depends only on the config, the seed and its
+    index.  What a kill loses is the call in flight, about BATCH_S of work."""
     batch = [todo[0]]
     if per_sample_s is None:
         return batch
