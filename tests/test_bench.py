@@ -1,6 +1,8 @@
 """The benchmark's alternatives compute the same model as the kernel; run_bench returns every
 figure issues 5 and 13 name.  No timing is asserted here."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -140,6 +142,10 @@ def test_run_bench_returns_every_required_key(tmp_path):
     # each campaign size was run twice (the second run over the first's file)
     rounds = sc["campaign"]["rounds_s"]
     assert len(rounds) == 2 and all(len(ts) == 2 and min(ts) > 0 for ts in rounds.values())
+    # the cores each size's faster run kept busy: its CPU over its wall time, at most the
+    # machine's cores (plus a little: the clocks are read apart)
+    busy = sc["campaign"]["cores_busy"]
+    assert set(busy) == set(rounds) and all(0.2 < c < os.cpu_count() + 0.2 for c in busy.values())
     text = format_report(r)
     assert "PASS" in text or "SHORT" in text
     assert "each size the faster of" in text

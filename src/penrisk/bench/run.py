@@ -908,19 +908,28 @@ def _campaign_1e6(extrapolate, tiny, say):
     """``penrisk run`` of the shipped Mars campaign at 10^6 samples, end to end (a fresh
     process: imports, the kernel from the disk cache, sampling, the runs, the netCDF
     file).  ``extrapolate``: two smaller runs instead, a line through them taken to 10^6.
-    Each size is the best of two runs."""
+    Each size is the best of two runs.  Beside each run's time, the cores it kept busy
+    (its CPU time over its wall time, ``cores_busy``): a figure another process on the
+    machine barely moves, which says how much of the run is one core's work alone."""
+    import resource
     import tempfile
 
     sizes = (2_000, 10_000) if tiny else ((10_000, 100_000) if extrapolate else (1_000_000,))
+    busy: dict[int, list[float]] = {n: [] for n in sizes}
     with tempfile.TemporaryDirectory() as tmp:
         def run(n):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             # (--overwrite: the second round writes where the first did)
             subprocess.run([sys.executable, "-m", "penrisk", "run", CAMPAIGN, "-o",
                             str(Path(tmp) / f"c{n}.nc"), "--samples", str(n), "--quiet",
                             "--overwrite"],
                            check=True, env=_env(), stdout=subprocess.DEVNULL)
-            return time.perf_counter() - t0
+            wall = time.perf_counter() - t0
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+            busy[n].append(cpu / wall)
+            return wall
 
         # An untimed run first, with enough samples that every terrain runs: each terrain's
         # kernel variant (the layered ones too) is then in numba's disk cache.  Without it
@@ -936,11 +945,15 @@ def _campaign_1e6(extrapolate, tiny, say):
         rounds = timed_rounds(run, sizes, 2)
         times = {n: min(ts) for n, ts in rounds.items()}
     t_1e6, unreliable = extrapolate_to_1e6(times, noisy_sizes=tiny)
+    # the cores busy in each size's faster run
+    cores = {n: busy[n][rounds[n].index(times[n])] for n in sizes}
     say(f"campaign {CAMPAIGN} at 10^6 samples: {t_1e6:.1f} s"
         + (f" (extrapolated from {', '.join(f'{n}: {t:.1f} s' for n, t in times.items())})"
-           if len(sizes) > 1 else ""))
+           if len(sizes) > 1 else "")
+        + f"; cores busy {', '.join(f'{cores[n]:.2f}' for n in sizes)}")
     return {"config": CAMPAIGN, "measured_s": {str(n): t for n, t in times.items()},
             "rounds_s": {str(n): ts for n, ts in rounds.items()},
+            "cores_busy": {str(n): c for n, c in cores.items()},
             "campaign_1e6_s": t_1e6, "extrapolated": len(sizes) > 1,
             "unreliable": unreliable}
 

@@ -147,6 +147,9 @@ def format_report(r: dict) -> str:
     if any(len(ts) > 1 for ts in camp["rounds_s"].values()):
         line += "; each size the faster of " + ", ".join(
             f"{n}: {' and '.join(f'{t:.1f}' for t in ts)} s" for n, ts in camp["rounds_s"].items())
+    if "cores_busy" in camp:
+        line += "; cores busy (CPU over wall time) " + ", ".join(
+            f"{n}: {c:.2f}" for n, c in camp["cores_busy"].items())
     lines.append(line)
     mem = r["memory"]
     lines.append(f"  memory: {mem['bytes_per_impact']:.0f} B per impact, "
