@@ -130,6 +130,41 @@ def test_a_run_assembles_from_kept_and_read_back_chunks_alike(reference_run, tmp
     _assert_same(ref, _data(tmp_path / "k.nc")[0])
 
 
+def test_the_next_batch_is_sampled_while_the_kernel_runs(reference_run, tmp_path,
+                                                          monkeypatch):
+    """runner._run_serial starts sampling batch k+1 before the kernel runs batch k: here each
+    batch's kernel waits until the next batch's sampling has begun (a runner that sampled
+    after the kernel would wait out the 30 s and fail), and the result is the reference's."""
+    import threading
+
+    import penrisk.campaign.runner as runner
+
+    cfg_path, _, (ref, _) = reference_run
+    cfg = load_campaign(cfg_path)
+    real_sample, real_run = runner.sample_rows, runner.run_sample
+    started, waited = [], []
+    cond = threading.Condition()
+
+    def sample_rows(cfg_, i0, i1, plan):
+        with cond:
+            started.append(i0)
+            cond.notify_all()
+        return real_sample(cfg_, i0, i1, plan)
+
+    def run_sample(cfg_, sample):
+        end = int(sample.sampled["sample"][-1]) + 1
+        if end < cfg.samples:
+            with cond:
+                waited.append(cond.wait_for(lambda: end in started, timeout=30.0))
+        return real_run(cfg_, sample)
+
+    monkeypatch.setattr(runner, "sample_rows", sample_rows)
+    monkeypatch.setattr(runner, "run_sample", run_sample)
+    run_campaign(cfg, tmp_path / "ahead.nc", progress=False)
+    assert len(waited) >= 2 and all(waited), waited
+    _assert_same(ref, _data(tmp_path / "ahead.nc")[0])
+
+
 def test_a_fault_in_the_sampling_ahead_stops_the_run_and_keeps_the_chunks_before(
         reference_run, tmp_path, monkeypatch):
     """The serial runner samples the next batch on a second thread while the kernel runs
@@ -167,8 +202,8 @@ def test_a_fault_in_the_sampling_ahead_stops_the_run_and_keeps_the_chunks_before
 
 
 def test_resume_after_kill_equals_uninterrupted_run(reference_run, tmp_path):
-    # Twelve times the reference run: after its first two chunks the runner computes about
-    # a second of chunks per call, and the kill must land before the last call ends.
+    # Twelve times the reference run: after its first chunks the runner computes about a
+    # second of chunks per call, and the kill must land before the last call ends.
     cfg_path = _config(tmp_path, samples=12 * N, name="long")
     out = tmp_path / "killed.nc"
     proc = subprocess.Popen([sys.executable, "-m", "penrisk", "run", str(cfg_path), "-o", str(out),

@@ -263,6 +263,32 @@ def test_the_batch_is_dealt_to_the_threads_of_the_call():
     np.testing.assert_array_equal(more[24:], full[24:])
 
 
+def test_python_threads_take_turns_at_the_parallel_kernel():
+    """run_batch releases the GIL (a campaign samples its next batch meanwhile), so it holds
+    core.jit.PARALLEL_LOCK instead: two Python threads never launch numba's parallel layer
+    at once, which the workqueue layer answers by aborting the process."""
+    import threading
+
+    from penrisk.core.jit import PARALLEL_LOCK
+
+    k = penrisk.BASELINE.kernel
+    rows = _mixed_rows(penrisk.BASELINE)[:8]
+    out = np.zeros((len(rows), N_OUTPUTS))
+    args = (rows, 2.0, np.full(len(rows), -1), np.zeros((0, 1, N_TRACE)), 1, out,
+            np.zeros(0, dtype=np.int64))
+    k.run_batch(*args)  # loaded or compiled before the clock matters
+    expected, out[:] = out.copy(), 0.0
+    with PARALLEL_LOCK:
+        other = threading.Thread(target=k.run_batch, args=args)
+        other.start()
+        other.join(timeout=1.0)
+        assert other.is_alive()  # waiting for the lock this thread holds
+        assert not out.any()
+    other.join(timeout=60.0)
+    assert not other.is_alive()
+    np.testing.assert_array_equal(out, expected)
+
+
 def _mixed_rows(model, theta=()):
     """Rows that take every path of the step: lab and MML, a rigid payload, a nose-riding
     rock (the limiter crushes), one that diverges, one that bottoms."""

@@ -915,7 +915,7 @@ def _campaign_1e6(extrapolate, tiny, say):
     import tempfile
 
     sizes = (2_000, 10_000) if tiny else ((10_000, 100_000) if extrapolate else (1_000_000,))
-    busy: dict[int, list[float]] = {n: [] for n in sizes}
+    busy: dict[int, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         def run(n):
             before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -928,7 +928,7 @@ def _campaign_1e6(extrapolate, tiny, say):
             wall = time.perf_counter() - t0
             after = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-            busy[n].append(cpu / wall)
+            busy.setdefault(n, []).append(cpu / wall)  # (and the untimed first run's)
             return wall
 
         # An untimed run first, with enough samples that every terrain runs: each terrain's
@@ -946,7 +946,7 @@ def _campaign_1e6(extrapolate, tiny, say):
         times = {n: min(ts) for n, ts in rounds.items()}
     t_1e6, unreliable = extrapolate_to_1e6(times, noisy_sizes=tiny)
     # the cores busy in each size's faster run
-    cores = {n: busy[n][rounds[n].index(times[n])] for n in sizes}
+    cores = {n: busy[n][-len(rounds[n]):][rounds[n].index(times[n])] for n in sizes}
     say(f"campaign {CAMPAIGN} at 10^6 samples: {t_1e6:.1f} s"
         + (f" (extrapolated from {', '.join(f'{n}: {t:.1f} s' for n, t in times.items())})"
            if len(sizes) > 1 else "")

@@ -389,16 +389,20 @@ def _run_serial(cfg, part, todo, bar, fresh):
         return sample_rows(cfg, batch[0][1], batch[-1][2], plan)
 
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="penrisk-sampling") as pool:
-        batch = take()
         coming = None
         try:
+            batch = take()
+            start = time.perf_counter()
             sample = sampled(batch)
             while batch:
-                following = take() if todo else []
-                if following and ahead:
-                    coming = pool.submit(sampled, following)
+                if ahead:
+                    # The next batch is chosen now, at the speed of the batch before this
+                    # one (otherwise after this one, at its own speed).
+                    following = take() if todo else []
+                    if following:
+                        coming = pool.submit(sampled, following)
+                    start = time.perf_counter()  # the kernel's time alone: sampling overlaps
                 i0, i1 = batch[0][1], batch[-1][2]
-                start = time.perf_counter()
                 arrays = run_sample(cfg, sample)
                 per_sample_s = (time.perf_counter() - start) / (i1 - i0)
                 for k, c0, c1 in batch:
@@ -407,6 +411,9 @@ def _run_serial(cfg, part, todo, bar, fresh):
                     _save_chunk(path, chunk)
                     fresh.keep(path, chunk)
                     bar.update(c1 - c0)
+                if not ahead:
+                    following = take() if todo else []
+                    start = time.perf_counter()  # sampling and kernel: they run in turn
                 batch = following
                 if batch:
                     sample = coming.result() if ahead else sampled(batch)
@@ -421,7 +428,7 @@ BATCH_S = 1.0
 are computed together up to that (see :func:`_next_batch`), then saved one by one."""
 BATCH_MAX_SAMPLES = 2**17
 """The most samples computed together (the rows and results of 2^17 samples take about
-60 MB)."""
+60 MB; sampled ahead, two batches' rows are held at once)."""
 
 
 def _next_batch(todo, per_sample_s):

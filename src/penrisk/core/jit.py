@@ -248,16 +248,24 @@ def select(typingctx, cond, if_true, if_false):
     return sig, codegen
 
 
+PARALLEL_LOCK = threading.Lock()
+"""Held by :func:`penrisk.core.kernel.run_batch` around its parallel kernels, which release
+the GIL (so that a campaign samples its next batch meanwhile): Python threads that call
+``run_batch`` at once take turns, as the GIL made them before, rather than launch numba's
+parallel layer from two threads (the workqueue layer aborts the process then)."""
+
+
 @intrinsic
 def fetch_add(typingctx, counter, increment):
     """``counter[0] += increment``, atomically; returns the value before (LLVM's
     ``atomicrmw add``, sequentially consistent).
 
-    The threads of :func:`penrisk.core.kernel.run_batch_adaptive` take their impacts from
-    one shared position this way: numba's ``prange`` deals its iterations out before the
-    loop starts (``numba.set_parallel_chunksize`` does not change that under the OpenMP
-    layer), so a thread slowed by costly impacts, or by another process, held the others
-    waiting at the end of every batch."""
+    The threads of :func:`penrisk.core.kernel.run_batch_adaptive` (and of
+    ``run_batch_fixed``) take their impacts from one shared position this way: numba's
+    ``prange`` deals its iterations out before the loop starts
+    (``numba.set_parallel_chunksize`` does not change that under the OpenMP layer), so a
+    thread slowed by costly impacts, or by another process, held the others waiting at
+    the end of every batch."""
     if not (isinstance(counter, types.Array) and counter.dtype == types.int64
             and counter.ndim == 1 and isinstance(increment, types.Integer)):
         return None

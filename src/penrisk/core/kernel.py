@@ -1,8 +1,9 @@
 """The compiled impact kernel: fixed-step Bogacki-Shampine RK23 over a batch of impacts.
 
-``run_batch`` integrates every row of a parameter table in parallel (``prange`` over blocks
-of rows); each row is independent and uses only its own inputs, so results do not depend
-on the thread count or on how a batch is split.  Nothing from Python enters the step loop.
+``run_batch`` integrates every row of a parameter table in parallel (``prange`` over one
+lane set per thread, every lane taking the next row as its impact ends); each row is
+independent and uses only its own inputs, so results do not depend on the thread count or
+on how a batch is split.  Nothing from Python enters the step loop.
 
 :func:`run_lanes_fixed` (and :func:`run_lanes_adaptive`) advance ``LANES`` impacts
 together, one step of each per pass, with the per-impact state in lane-major arrays.  The pass is a loop over lanes with no branch that
@@ -42,7 +43,7 @@ import numpy as np
 import numba as _numba
 from numba import prange
 
-from penrisk.core.jit import fetch_add, jit, lane_inline, select
+from penrisk.core.jit import PARALLEL_LOCK, fetch_add, jit, lane_inline, select
 
 from penrisk.core.forces import PULSE_BINS
 from penrisk.core.forces import pulse_add as _pulse_add
@@ -107,7 +108,7 @@ _RUNAWAY_FACTOR = 100.0
 LANES = 16
 """Impacts advanced together by :func:`run_lanes_fixed`.  16 lanes are four AVX2 vectors of
 float64: fewer and LLVM's cost model judges the short loop not worth vectorising (it did
-not at 8), more and the lanes left idle at the end of a block cost more."""
+not at 8), more and the lanes left idle at the end of a batch cost more."""
 
 # Lane-major slots: value ``k`` of lane ``j`` is ``S[k * LANES + j]`` (state) or
 # ``C[k * LANES + j]`` (per-impact constants).  Constant offsets from one base pointer
@@ -2063,10 +2064,11 @@ def _lanes_events(rows, index, t_max, out, trace_slot, traces, trace_stride, tra
 def run_lanes_fixed(rows, index, t_max, out, trace_slot, traces, trace_stride, trace_len,
                     taken):
     """Integrate rows ``index[k]`` of ``rows`` on their fixed steps, ``LANES`` impacts at a
-    time, into ``out``.
+    time, into ``out``: the ``k`` this lane set takes from ``taken[0]``, the position of
+    the next impact to take, which the lane sets of other threads may share (one int64).
 
     Each lane takes the next impact of ``index`` as soon as its own ends, so no lane waits
-    for a slow neighbour; only the last ``LANES - 1`` impacts run beside idle lanes.
+    for a slow neighbour; only the last impacts of the whole batch run beside idle lanes.
     ``trace_slot[i] >= 0`` asks for row ``i``'s time series in ``traces[trace_slot[i]]``
     (``(n_records, N_TRACE)``), a record every ``trace_stride`` steps and one at the end
     (for an impact that diverged, its runaway state); ``trace_len[slot]`` receives the
@@ -2178,14 +2180,17 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
     """
     threads = _numba.get_num_threads()
     controlled = rows[:, DEPTH_TOL] > 0.0
-    fixed_blocks = controlled_blocks = 0
-    if not controlled.all():
-        fixed_blocks = run_batch_fixed(rows, t_max, trace_slot, traces, trace_stride, out,
-                                       trace_len, threads)
-    if controlled.any():
-        controlled_blocks = run_batch_adaptive(rows, t_max, trace_slot, traces, trace_stride,
-                                               out, trace_len, threads)
-    return fixed_blocks, controlled_blocks
+    fixed_sets = controlled_sets = 0
+    # The batch releases the GIL; the lock keeps two Python threads from running parallel
+    # kernels at once, as the GIL did (numba's workqueue layer aborts the process then).
+    with PARALLEL_LOCK:
+        if not controlled.all():
+            fixed_sets = run_batch_fixed(rows, t_max, trace_slot, traces, trace_stride, out,
+                                         trace_len, threads)
+        if controlled.any():
+            controlled_sets = run_batch_adaptive(rows, t_max, trace_slot, traces,
+                                                 trace_stride, out, trace_len, threads)
+    return fixed_sets, controlled_sets
 
 
 @jit
