@@ -9,6 +9,7 @@ import pytest
 
 import penrisk
 from penrisk.core import forces
+from penrisk.core.kernel import LANES
 from penrisk.core.layout import DT, N_OUTPUTS, N_TRACE, O_DEPTH, O_DIVERGED
 from penrisk.core.stability import StepSizeError
 from penrisk.presets import LAB, MARS_DEM, MML, WF34
@@ -303,13 +304,13 @@ def _mixed_rows(model, theta=()):
     rows.append(penrisk.impact_row(_impact(weak, WF34, v0=9.6), model, theta))
     rows = np.array(rows)
     # More rows than lanes, in an order that puts each kind beside every other.
-    return rows[np.random.default_rng(7).integers(0, len(rows), 3 * 16 + 5)]
+    return rows[np.random.default_rng(7).integers(0, len(rows), 3 * LANES + 5)]
 
 
 @pytest.mark.parametrize("effects", [(), LANE_TEST_EFFECTS],
                          ids=["baseline", "variant"])
 def test_an_impact_does_not_depend_on_its_lane_neighbours_or_trace(effects):
-    """The kernel advances 16 impacts per thread together (SIMD across impacts): each
+    """The kernel advances LANES impacts per thread together (SIMD across impacts): each
     impact's outputs must be the same to the last bit alone, beside any others, in any
     lane or block, traced or not, on one thread or all."""
     model = penrisk.Model(effects)
@@ -349,7 +350,7 @@ def test_an_impact_does_not_depend_on_its_lane_neighbours_or_trace(effects):
 
 @pytest.mark.parametrize("layered", [False, True], ids=["homogeneous", "layered"])
 def test_idle_lanes_flag_no_event(layered):
-    """Lanes without an impact (a block's tail, a batch under 16) must not wake the scalar
+    """Lanes without an impact (a block's tail, a batch under LANES) must not wake the scalar
     pass: an advance over idle lanes reports no event, and leaves their state put (on a
     layered variant too, whose idle lanes hold strata they never leave)."""
     from penrisk.parameters import Layer

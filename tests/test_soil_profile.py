@@ -225,7 +225,7 @@ def test_the_kernel_agrees_with_an_independent_implementation_of_the_profile(nam
 
 def test_an_impact_computes_the_same_beside_any_neighbours():
     """The lane loops of a layered variant have a version with the interface weight and one
-    without, chosen per step for all 16 lanes together: an impact's numbers must not
+    without, chosen per step for all the lanes together: an impact's numbers must not
     depend on which its neighbours made the kernel take.  A probe far from its interface
     runs beside probes in a crust's failure zone, on both kinds of step, and computes what
     it computes alone, to the last bit."""

@@ -105,10 +105,17 @@ _PULSE_BINS = PULSE_BINS
 # A state this far beyond anything physical is a numerical blow-up, not an impact.
 _RUNAWAY_FACTOR = 100.0
 
-LANES = 16
-"""Impacts advanced together by :func:`run_lanes_fixed`.  16 lanes are four AVX2 vectors of
-float64: fewer and LLVM's cost model judges the short loop not worth vectorising (it did
-not at 8), more and the lanes left idle at the end of a batch cost more."""
+LANES = 32
+"""Impacts advanced together by :func:`run_lanes_fixed` and :func:`run_lanes_adaptive`:
+eight AVX2 vectors of float64.  Fewer and LLVM's cost model judged the short loop not
+worth vectorising (at 8, before the width was forced: ``core/jit.py``); under step
+control a set of 8 took 2.8 times as long as one of 16 (one run).  16 were the count until
+2026-12-23: 32 share the scalar pass's fixed cost (its call and its flag checks, about
+16 % of the Mars campaign's kernel at 16) among twice the impacts, and the Mars
+campaign's kernel on 30 000 samples, one thread, took 0.737-0.759 s against 0.783-0.797 s
+(three alternations, the same numbers to the bit), the fixed step 19.4-19.6 ns against
+20.3-21.7.  At 64 the state and constants of a set (53 KB) outgrow the L1 cache: the
+controlled kernel about as fast as at 32, the fixed step 10 % slower."""
 
 # Lane-major slots: value ``k`` of lane ``j`` is ``S[k * LANES + j]`` (state) or
 # ``C[k * LANES + j]`` (per-impact constants).  Constant offsets from one base pointer
