@@ -151,8 +151,8 @@ N_STATE = 62
  C_LBODY, C_KLL, C_FLIM, C_STROKE, C_KSTOP, C_GUARD, C_INV_PL, C_INV_PRIM, C_NMAX,
  C_RUNAWAY, C_VPRIM0, C_VPL0, C_ADAPT, C_INV_TOLZ, C_TAU, C_TOLP, C_TMAX, C_IPRIM,
  C_IPL, C_ITOT, C_CEL, C_INV_MRED, C_KW_LL, C_KW_STOP, C_INV_TOLP, C_VBOUND, C_W2_LL,
- C_W2_STOP, C_INV_W2_LL, C_INV_W2_STOP, C_HCAP_LL, C_HCAP_STOP, C_ONE) = range(43)
-N_CONST = 43
+ C_W2_STOP, C_INV_W2_LL, C_INV_W2_STOP, C_HCAP_LL, C_HCAP_STOP, C_ONE, C_TAU_PER_V) = range(44)
+N_CONST = 44
 # C_IPRIM, C_IPL, C_ITOT: the reciprocal masses [1/kg] (a division is the slowest vector
 # operation of a step: 8 cycles for 4 lanes; the step had 17 of them); C_CEL the limiter's
 # elastic range F_lim / k_LL [m]; C_INV_MRED one over the reduced mass of payload and
@@ -163,7 +163,8 @@ N_CONST = 43
 # limiter's elastic range and on the hard stop, with the reduced mass;
 # C_INV_W2_* their reciprocals, C_HCAP_* the longest step the exponential treatment takes
 # there, LAWSON_TURN_MAX / w [s] (see lawson_turns; 0 and inf for a rigid payload).
-# C_ONE: 1.0 in every lane, a number LLVM cannot see (see _kept).
+# C_ONE: 1.0 in every lane, a number LLVM cannot see (see _kept).  C_TAU_PER_V: C_TAU over
+# the centre of mass's speed at the impact [s^2/m] (see _time_left).
 
 # ---- step control (rows with depth_tol_m > 0; the model docs, "Steps chosen by accuracy")
 LOCAL_TOL_FRACTION = 0.1
@@ -205,6 +206,10 @@ guard after a rock hit passes each contact's error on to the next, larger: over 
 missed 1e-4 m by up to 1.82 tolerances at the full share, none at half of it (the largest
 error 0.73 tolerances), for 2 % more steps on those impacts, 0.7 % on the campaign's
 homogeneous ground and 2 % on its layered terrains."""
+TIME_LEFT_FLOOR = 0.05
+"""The least share of ``tau`` a velocity error is weighed by (:func:`_time_left`), once
+the centre of mass has all but stopped: what is left of the impact is then the rebound and
+the payload's last contacts, whose velocities still move the depth a little."""
 KINK_PAST = 1.01
 """A step retried to a limiter kink (:func:`_lane_retry`) ends this many times the kink's
 time into it: just past, so that the kink falls at its end (where its error, which grows
@@ -1005,6 +1010,8 @@ def _lane_load(rows, i, j, t_max, S, C, R, pulse, trace, trace_stride):
     if PROFILE_LAYERS >= 0:
         C[C_TAU * W + j], C[C_VBOUND * W + j] = _profile_load(rows, i, j, R, t_max)
         _profile_pick(R, C, j, 0.0, 0.0, 0.0)
+    v_cm = (m_prim * v_prim0 + m_pl * v_pl0) / m_tot
+    C[C_TAU_PER_V * W + j] = C[C_TAU * W + j] / max(v_cm, 1e-9)
     a1, b1, fms, fdd, ffr, feff, fll, delta, bott = _derivs(
         0.0, v_prim0, 0.0, v_pl0, 0.0, 0.0, R, (j, 1, W), rigid, 1.0 / m_prim, m_pl, 1.0 / m_pl,
         1.0 / m_tot, g, drag_b,
@@ -1134,8 +1141,9 @@ def _foreseen_kink(c, e, cd, cdd, h, c_el, guard, k_ll, dk_el, k_stop, rate_scal
     the step control places it after the step (:func:`_advance_lane`): the seat (``e =
     0``), the end of the elastic range (``e = c_el``) and the guard (``c = -guard``), with
     the jumps of stiffness ``k_ll``, ``dk_el`` and ``k_stop`` there.  ``rate_scale`` is the
-    kink error's factor without the compression rate and the step (``tau / (4 m_red
-    tol)``: see the kink terms of :func:`_advance_lane`).  The chord of the quadratic
+    kink error's factor without the compression rate and the step (``t / (4 m_red
+    tol)``, ``t`` the time left of :func:`_time_left`: see the kink terms of
+    :func:`_advance_lane`).  The chord of the quadratic
     shares one division over the three kinks (``c`` and ``e`` differ by the constant
     ``delta``); the picked kink's place is then refined by one Newton step on the
     quadratic.  The chord of an approach that speeds up lands short of the crossing (the
@@ -1175,6 +1183,32 @@ def _foreseen_kink(c, e, cd, cdd, h, c_el, guard, k_ll, dk_el, k_stop, rate_scal
 
 
 @jit(inline=lane_inline)
+def _time_left(C, j, v, u, used_stroke):
+    """The time over which a velocity error of lane ``j`` now becomes a depth error [s], at
+    most the impact's ``tau`` (:func:`_setup`): the time the centre of mass still takes to
+    stop, ``tau |v_cm| / v_cm0`` at a uniform deceleration, plus ``TIME_LEFT_FLOOR tau``.
+
+    ``v, u`` are the two bodies' velocities at the step's start.  Only the soil brakes the
+    centre of mass (the limiter's force is internal), and it does so until the stop: a
+    velocity error made late is carried over a shorter way than one made at the impact,
+    which ``tau`` alone assumes.  On a spring-like bearing (``tau = 2 / w``) the time
+    left is ``arcsin(v / v0) / w``, between a half and ``pi / 4`` of this; on a constant
+    force, this.  Once the stroke is used, ``tau`` itself: the payload's strikes on its
+    hard stop drive the primary on after the centre of mass has slowed
+    (docs/model/numerics.md).  On the Mars campaign's first 12 000 samples, 9 % fewer
+    steps were tried at 1e-4 m than with ``tau`` throughout, and the largest depth error
+    was 0.25 tolerances (homogeneous ground) and 0.24 (layered), against 0.31 and 0.15;
+    on the 1500 of the next 200 000 samples whose depth it moved most, 0.47 tolerances at
+    1e-4 m and 0.94 at 1e-5 m, against 0.40 and 0.85."""
+    W = LANES
+    f_prim = C[C_MPRIM * W + j] * C[C_ITOT * W + j]
+    v_cm = f_prim * v + (1.0 - f_prim) * u
+    tau = C[C_TAU * W + j]
+    t_left = C[C_TAU_PER_V * W + j] * abs(v_cm) + TIME_LEFT_FLOOR * tau
+    return tau if ((t_left > tau) | used_stroke) else t_left
+
+
+@jit(inline=lane_inline)
 def _advance_lane(S, C, R, j, adaptive, blend):
     """One step of lane ``j``; returns whether it flagged an event for the scalar pass.
 
@@ -1191,7 +1225,8 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     largest of (each at most 1 for the tolerances to hold):
 
     - the embedded position errors ``|e_z|, |e_y|`` and the velocity errors times the
-      impact's time scale ``tau |e_v|, tau |e_u|``, over ``LOCAL_TOL_FRACTION depth_tol``
+      time left of the impact ``t |e_v|, t |e_u|`` (:func:`_time_left`), over
+      ``LOCAL_TOL_FRACTION depth_tol``
       (``USED_STROKE_TOL_SHARE`` of it once the stroke is used);
     - the limiter force error ``k |e_y - e_z|`` (``k`` the limiter's stiffness, the hard
       stop's when bottomed or on the guard) over ``peak_rel_tol`` of the larger of the crush
@@ -1258,7 +1293,8 @@ def _advance_lane(S, C, R, j, adaptive, blend):
         k_stop_ = C[C_KSTOP * W + j]
         dk_el = abs(k_stop_ - k_lin_) if (delta_now >= stroke_) else k_lin_
         # (Loaded before the select: see the module doc on conditional loads.)
-        rate_scale = 0.25 * C[C_INV_MRED * W + j] * C[C_TAU * W + j] * C[C_INV_TOLZ * W + j]
+        t_left = _time_left(C, j, v, u, delta_now >= stroke_)
+        rate_scale = 0.25 * C[C_INV_MRED * W + j] * t_left * C[C_INV_TOLZ * W + j]
         rate_scale = 0.0 if rigid else rate_scale
         th_kink = _foreseen_kink(c_now, e_now, u - v, S[S_B1 * W + j] - S[S_A1 * W + j], h,
                                  C[C_CEL * W + j], C[C_GUARD * W + j], k_lin_, dk_el,
@@ -1277,6 +1313,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     else:
         turning = False
         lawson = (0.0, 0.0, 0.0, 0.0)
+        t_left = C[C_TAU * W + j]  # (unused: a fixed step computes no error ratio)
     (zn, vn, yn, un, a4, b4, p4, q4, dw_soil, dw_ll, ez, ev, ey, eu, fms, fdd, ffr, feff,
      fll, delta, bott, f_soil2, f_ll2, f_soil3, f_ll3) = rk23_step(
         z, v, y, u, S[S_A1 * W + j], S[S_B1 * W + j], S[S_P1 * W + j], S[S_Q1 * W + j],
@@ -1298,7 +1335,8 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     inv_tol_pos = C[C_INV_TOLZ * W + j]
     used_stroke = S[S_DELTA * W + j] >= C[C_STROKE * W + j]
     inv_tol_pos = inv_tol_pos * (1.0 / USED_STROKE_TOL_SHARE) if used_stroke else inv_tol_pos
-    e_pos = larger(larger(abs(ez), abs(ey)), tau * larger(abs(ev), abs(eu))) * inv_tol_pos
+    # (The velocities weighed by the time left, _time_left: t_left.)
+    e_pos = larger(larger(abs(ez), abs(ey)), t_left * larger(abs(ev), abs(eu))) * inv_tol_pos
     tol_p = C[C_TOLP * W + j]
     # The limiter force error, while it can still move a peak: the payload's until it
     # reaches the crush force (the limiter caps it there unless it bottoms), the nose's
@@ -1359,7 +1397,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     k_soil = C[C_KS * W + j]
     inv_prim_6 = C[C_IPRIM * W + j] / 6.0
     e_turn_z = (k_soil * abs(a4) * t_z * t_z * t_z * inv_prim_6) if z_turn else 0.0
-    e_turn = tau * larger(e_turn_c, e_turn_z) * C[C_INV_TOLZ * W + j]
+    e_turn = t_left * larger(e_turn_c, e_turn_z) * C[C_INV_TOLZ * W + j]
     # A kink of the limiter law inside the step: its stiffness jumps by dk where the
     # payload lifts off its seat (e = 0), where the elastic range ends (e = F_lim / k_LL:
     # into the crush plateau, or onto the hard stop once the stroke is used) and at the
@@ -1376,7 +1414,7 @@ def _advance_lane(S, C, R, j, adaptive, blend):
     c_el = C[C_CEL * W + j]
     guard = C[C_GUARD * W + j]
     used = used_stroke
-    rate = (0.0 if rigid else 0.5 * (abs(cd0) + abs(cd1)) * h * h * inv_m_red * 0.5 * tau
+    rate = (0.0 if rigid else 0.5 * (abs(cd0) + abs(cd1)) * h * h * inv_m_red * 0.5 * t_left
             * C[C_INV_TOLZ * W + j])
     inv_de = 1.0 / (e0 - e1)
     th_s = e0 * inv_de
