@@ -89,9 +89,18 @@ PROFILES = {
 
 @pytest.mark.parametrize("name", list(PROFILES))
 def test_work_energy_balance_holds_across_interfaces(name):
-    r = _run(PROFILES[name])
-    assert abs(r.energy_residual) < 1e-6, r.energy_residual
-    assert not r.diverged
+    """Every layer's work is counted: on a fine fixed step the balance closes to 1e-6 of
+    the impact's energy (a crust's own work is 4e-3 of it).  Under step control it closes
+    to the accuracy asked for: a depth error dz leaves about F dz of work unaccounted, so
+    the residual is held below ``depth_tol / depth`` (docs/model/baseline.md)."""
+    fine = _run(dataclasses.replace(PROFILES[name], solver=FINE))
+    assert abs(fine.energy_residual) < 1e-6, fine.energy_residual
+    assert not fine.diverged
+    for tol in (1e-4, 1e-5):
+        r = _run(dataclasses.replace(PROFILES[name],
+                                     solver=Solver(depth_tol_m=tol, peak_rel_tol=0.01)))
+        assert abs(r.energy_residual) < tol / r.depth_m, (tol, r.energy_residual)
+        assert not r.diverged
 
 
 def test_the_ice_table_stops_the_probe_in_the_ice_and_the_crust_is_punched_through():
