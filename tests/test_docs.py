@@ -51,6 +51,7 @@ PAGES = (
     "model/planar.html",
     "model/calibration.html",
     "api/index.html",
+    "performance.html",
     "auto_examples/index.html",
 )
 
