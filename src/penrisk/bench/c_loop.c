@@ -5,7 +5,7 @@
  * with FSAL, the same history update after each step, the Hermite depth, the peaks, the
  * payload-pulse histogram, the work balance and the embedded error, so that the C loop does
  * the work the numba kernel does; written as C is written, one impact after another with
- * the force laws' branches as branches (the kernel advances 32 impacts together instead).
+ * the force laws' branches as branches (the kernel advances 16 impacts together instead).
  * Compiled with -DC_DEPTH_HARDENING it is the depth_hardening variant instead (Cms grows as
  * 1 + z / h, h in the row's first effect column), for the cost of an effect's arithmetic.
  *

@@ -46,7 +46,7 @@ def lane_inline(expr, caller, callee):
 
 VECTOR_WIDTH = 4
 """Doubles per SIMD operation that LLVM's loop vectoriser is told to use while penrisk's
-lane loops compile: one AVX2 register (the lane loops advance ``LANES = 32`` impacts, eight
+lane loops compile: one AVX2 register (the lane loops advance ``LANES = 16`` impacts, four
 such vectors)."""
 
 FORCING_LLVM = (15,)

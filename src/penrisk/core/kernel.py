@@ -105,17 +105,17 @@ _PULSE_BINS = PULSE_BINS
 # A state this far beyond anything physical is a numerical blow-up, not an impact.
 _RUNAWAY_FACTOR = 100.0
 
-LANES = 32
+LANES = 16
 """Impacts advanced together by :func:`run_lanes_fixed` and :func:`run_lanes_adaptive`:
-eight AVX2 vectors of float64.  Fewer and LLVM's cost model judged the short loop not
-worth vectorising (at 8, before the width was forced: ``core/jit.py``); under step
-control a set of 8 took 2.8 times as long as one of 16 (one run).  16 were the count until
-2026-12-23: 32 share the scalar pass's fixed cost (its call and its flag checks, about
-16 % of the Mars campaign's kernel at 16) among twice the impacts, and the Mars
-campaign's kernel on 30 000 samples, one thread, took 0.737-0.759 s against 0.783-0.797 s
-(three alternations, the same numbers to the bit), the fixed step 19.4-19.6 ns against
-20.3-21.7.  At 64 the state and constants of a set (53 KB) outgrow the L1 cache: the
-controlled kernel about as fast as at 32, the fixed step 10 % slower."""
+four AVX2 vectors of float64.  Fewer and LLVM's cost model judged the short loop not worth
+vectorising (at 8, before the width was forced: ``core/jit.py``); under step control a set
+of 8 took 2.8 times as long as one of 16 (one run).  More and a small batch pays for its
+idle lanes, which cost as much as busy ones: 32 lanes (tried 2026-12-23) shared the scalar
+pass's fixed cost among twice the impacts and ran the Mars campaign's kernel about 5 %
+faster (30 000 samples, one thread: 0.737-0.759 s against 0.783-0.797 s, the same numbers
+to the bit), but one lab impact took 16.7-22.0 ms against 7.5-7.8, a batch of 20 (a
+calibration's drop tests) 18.8-20.7 ms against 7.1-11.8, and the test suite took 29:50
+against 25:20 the stop before (another hour); at 64 the state and constants of a set (53 KB) outgrow the L1 cache."""
 
 # Lane-major slots: value ``k`` of lane ``j`` is ``S[k * LANES + j]`` (state) or
 # ``C[k * LANES + j]`` (per-impact constants).  Constant offsets from one base pointer
