@@ -114,8 +114,8 @@ idle lanes, which cost as much as busy ones: 32 lanes (tried 2026-12-23) shared 
 pass's fixed cost among twice the impacts and ran the Mars campaign's kernel about 5 %
 faster (30 000 samples, one thread: 0.737-0.759 s against 0.783-0.797 s, the same numbers
 to the bit), but one lab impact took 16.7-22.0 ms against 7.5-7.8, a batch of 20 (a
-calibration's drop tests) 18.8-20.7 ms against 7.1-11.8, and the test suite took 29:50
-against 25:20 the stop before (another hour); at 64 the state and constants of a set (53 KB) outgrow the L1 cache."""
+calibration's drop tests) 18.8-20.7 ms against 7.1-11.8; at 64 the state and constants
+of a set (53 KB) outgrow the L1 cache."""
 
 # Lane-major slots: value ``k`` of lane ``j`` is ``S[k * LANES + j]`` (state) or
 # ``C[k * LANES + j]`` (per-impact constants).  Constant offsets from one base pointer
