@@ -120,14 +120,50 @@ def test_chunks_computed_together_are_the_chunks_computed_alone(reference_run):
 
 def test_a_run_assembles_from_kept_and_read_back_chunks_alike(reference_run, tmp_path,
                                                                 monkeypatch):
-    """The result is assembled from the chunks the run kept in memory, and from their files
-    beyond runner.FRESH_MAX_BYTES: here about two chunks' worth are kept."""
+    """A run whose size may grow (--until-halfwidth) assembles its result at the end, from
+    the chunks it kept in memory, and from their files beyond runner.FRESH_MAX_BYTES: here
+    about two chunks' worth are kept."""
     import penrisk.campaign.runner as runner
 
     cfg_path, _, (ref, _) = reference_run
     monkeypatch.setattr(runner, "FRESH_MAX_BYTES", 2 * 200 * CHUNK)
-    run_campaign(load_campaign(cfg_path), tmp_path / "k.nc", progress=False)
+    kept = []
+    real_keep = runner._Fresh.keep
+    monkeypatch.setattr(runner._Fresh, "keep",
+                        lambda self, path, arrays: (kept.append(path), real_keep(self, path, arrays)))
+    # a half-width of 1 is met at the first size: the run is the reference's
+    run_campaign(load_campaign(cfg_path), tmp_path / "k.nc", progress=False, until_halfwidth=1.0)
+    assert len(kept) == N // CHUNK
     _assert_same(ref, _data(tmp_path / "k.nc")[0])
+
+
+def test_the_result_is_written_on_the_helper_thread_while_the_kernel_runs(
+        reference_run, tmp_path, monkeypatch):
+    """On one machine the serial runner writes each batch's chunks, and its rows of the
+    result file, on its helper thread while the kernel runs the next batch
+    (runner._run_serial): the result is the reference's, every row written once, and
+    nothing is left beside it."""
+    import threading
+
+    import penrisk.campaign.runner as runner
+
+    cfg_path, _, (ref, _) = reference_run
+    writes = []
+    real_write = runner._ResultFile.write
+
+    def write(self, i0, i1, arrays):
+        writes.append((i0, i1, threading.current_thread().name))
+        real_write(self, i0, i1, arrays)
+
+    monkeypatch.setattr(runner._ResultFile, "write", write)
+    out = tmp_path / "streamed.nc"
+    run_campaign(load_campaign(cfg_path), out, progress=False)
+    assert len(writes) >= 2 and all(t.startswith("penrisk-helper") for *_, t in writes)
+    rows = sorted((i0, i1) for i0, i1, _ in writes)
+    assert rows[0][0] == 0 and rows[-1][1] == N
+    assert all(a[1] == b[0] for a, b in zip(rows, rows[1:]))  # each row once
+    _assert_same(ref, _data(out)[0])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["streamed.nc"]
 
 
 def test_the_next_batch_is_sampled_while_the_kernel_runs(reference_run, tmp_path,
@@ -191,9 +227,10 @@ def test_a_fault_in_the_sampling_ahead_stops_the_run_and_keeps_the_chunks_before
     with pytest.raises(MemoryError, match="samples "):
         run_campaign(cfg, out, progress=False)
     assert threads[0] == threading.current_thread().name  # the first batch, before any kernel
-    assert len(threads) >= 3 and all(t.startswith("penrisk-sampling") for t in threads[1:])
-    assert not any(t.name.startswith("penrisk-sampling") for t in threading.enumerate())
+    assert len(threads) >= 3 and all(t.startswith("penrisk-helper") for t in threads[1:])
+    assert not any(t.name.startswith("penrisk-helper") for t in threading.enumerate())
     assert not out.exists()
+    assert not list(tmp_path.glob(".*.tmp"))  # the result file being written is gone
     kept = len(list(partial_dir(out).glob("chunk_*.npz")))
     assert kept == faulty[0] // CHUNK >= 2  # every chunk of the batches before the fault
     monkeypatch.setattr(runner, "sample_rows", real)

@@ -1,10 +1,11 @@
 """Running a campaign: chunks on disk as they finish, resume, dask, one atomic result file.
 
 While a campaign runs, each finished chunk is written (atomically) into
-``RESULT.nc.partial/`` beside the result, with a manifest of what is being run.  When
-every chunk is there, they are streamed into ``RESULT.nc`` (netCDF4 through h5netcdf,
-written by this process only), which appears by an atomic rename; then the partial
-directory goes.  Killing the run at any moment therefore loses at most the chunks in
+``RESULT.nc.partial/`` beside the result, with a manifest of what is being run.  The
+result itself (netCDF4 through h5netcdf, written by this process only) is written under a
+temporary name beside it: on one machine as the chunks are computed, on a dask cluster or
+in a run that grows (``--until-halfwidth``) when every chunk is there.  When it is whole
+it becomes ``RESULT.nc`` by an atomic rename; then the partial directory goes.  Killing the run at any moment therefore loses at most the chunks in
 flight (on one machine, the chunks computed together in about a second: see
 :func:`_next_batch`), and ``--resume`` continues from the chunks on disk.  Because every
 row depends only on the config, the seed and its index, the result's data variables equal
@@ -259,6 +260,7 @@ def _run_locked(cfg, out_path, *, resume, overwrite, dask, progress, until_halfw
         _drop_damaged_chunks(cfg, part)
     # Connect before anything lands on disk: a bad cluster address leaves nothing behind.
     client, cluster = _connect(dask, dask_timeout) if dask else (None, None)
+    result = None
     try:
         try:
             part.mkdir(exist_ok=True)
@@ -266,8 +268,12 @@ def _run_locked(cfg, out_path, *, resume, overwrite, dask, progress, until_halfw
             raise output_error(part, exc) from exc
         _write_manifest(part, cfg)
         fresh = _Fresh()
+        if client is None and until_halfwidth is None:
+            # On one machine, at a size known before the start, the result file is written
+            # as the chunks are computed (see _ResultFile), not all at the end.
+            result = _ResultFile(cfg, out_path, part)
         while True:
-            _run_chunks(cfg, part, client, progress, fresh)
+            _run_chunks(cfg, part, client, progress, fresh, result)
             if until_halfwidth is None:
                 break
             width = _max_halfwidth(cfg, part)
@@ -285,12 +291,17 @@ def _run_locked(cfg, out_path, *, resume, overwrite, dask, progress, until_halfw
             cfg = cfg.with_overrides(samples=grown)
             fresh.prune(_chunk_file(part, k, i0, i1) for k, i0, i1 in _chunks(cfg))
             _write_manifest(part, cfg)
+        if client is not None:
+            client.close()
+            client = None
+        _assemble(cfg, part, out_path, fresh, result)
     finally:
+        if result is not None:
+            result.discard()
         if client is not None:
             client.close()
         if cluster is not None:
             cluster.close()
-    _assemble(cfg, part, out_path, fresh)
     shutil.rmtree(part)
     return out_path
 
@@ -333,7 +344,7 @@ campaign's are about 190 MB: its peak resident memory went from 420 to 548-555 M
 rest is read back from their files, so a larger run's memory stays flat beyond it."""
 
 
-def _run_chunks(cfg, part, client, progress, fresh):
+def _run_chunks(cfg, part, client, progress, fresh, result=None):
     todo = [(k, i0, i1) for k, i0, i1 in _chunks(cfg) if not _chunk_file(part, k, i0, i1).exists()]
     done = cfg.samples - sum(i1 - i0 for _, i0, i1 in todo)
     if not todo:
@@ -343,7 +354,7 @@ def _run_chunks(cfg, part, client, progress, fresh):
     bar = progress_bar(cfg.samples, cfg.name, enabled=progress, initial=done)
     try:
         if client is None:
-            _run_serial(cfg, part, todo, bar, fresh)
+            _run_serial(cfg, part, todo, bar, fresh, result)
         else:
             from distributed import as_completed
             futures = {client.submit(chunk_task, cfg, i0, i1, pure=False): (k, i0, i1)
@@ -360,7 +371,7 @@ def _run_chunks(cfg, part, client, progress, fresh):
         bar.close()
 
 
-def _run_serial(cfg, part, todo, bar, fresh):
+def _run_serial(cfg, part, todo, bar, fresh, result=None):
     """The chunks of ``todo`` on this machine, in batches (:func:`_next_batch`), each batch
     sampled on a second thread while the kernel runs the one before.
 
@@ -372,8 +383,14 @@ def _run_serial(cfg, part, todo, bar, fresh):
     measures each sample's stability limit, with the effects' parallel kernel where there
     are effects, which must not run beside another parallel kernel; the planar kernels
     hold the GIL.  The results do not depend on it (every row is a function of the config,
-    the seed and its index alone), and a kill loses no more than before: the batch in
-    flight, and the next one's samples."""
+    the seed and its index alone).
+
+    A batch's chunks are saved, and its rows written into the result file (``result``, a
+    :class:`_ResultFile`), on the same helper thread while the kernel runs the batch after
+    it: on the 10^6-sample Mars campaign the kernel had waited 0.66 s (under cProfile) for
+    the chunks' files, and the result's assembly took 1.0 s after the last batch.  A kill
+    loses the batch in flight, the next one's samples, and in the first tens of
+    milliseconds of a batch the chunks of the one before, not yet saved."""
     from concurrent.futures import ThreadPoolExecutor
 
     plan = _plan(cfg)
@@ -388,8 +405,20 @@ def _run_serial(cfg, part, todo, bar, fresh):
     def sampled(batch):
         return sample_rows(cfg, batch[0][1], batch[-1][2], plan)
 
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="penrisk-sampling") as pool:
+    def save(chunks, i0, i1, arrays):
+        for path, chunk in chunks:
+            _save_chunk(path, chunk)
+        if result is not None:
+            result.write(i0, i1, arrays)
+
+    def saved(future, chunks):
+        # The save's error, if any, is raised here; the progress counts saved chunks.
+        future.result()
+        bar.update(sum(len(next(iter(chunk.values()))) for _, chunk in chunks))
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="penrisk-helper") as pool:
         coming = None
+        saving = None
         try:
             batch = take()
             start = time.perf_counter()
@@ -405,12 +434,16 @@ def _run_serial(cfg, part, todo, bar, fresh):
                 i0, i1 = batch[0][1], batch[-1][2]
                 arrays = run_sample(cfg, sample)
                 per_sample_s = (time.perf_counter() - start) / (i1 - i0)
-                for k, c0, c1 in batch:
-                    path = _chunk_file(part, k, c0, c1)
-                    chunk = {name: a[c0 - i0:c1 - i0] for name, a in arrays.items()}
-                    _save_chunk(path, chunk)
-                    fresh.keep(path, chunk)
-                    bar.update(c1 - c0)
+                if saving is not None:
+                    saved(*saving)
+                    saving = None
+                chunks = [(_chunk_file(part, k, c0, c1),
+                           {name: a[c0 - i0:c1 - i0] for name, a in arrays.items()})
+                          for k, c0, c1 in batch]
+                saving = (pool.submit(save, chunks, i0, i1, arrays), chunks)
+                if result is None:
+                    for path, chunk in chunks:
+                        fresh.keep(path, chunk)
                 if not ahead:
                     following = take() if todo else []
                     start = time.perf_counter()  # sampling and kernel: they run in turn
@@ -418,6 +451,9 @@ def _run_serial(cfg, part, todo, bar, fresh):
                 if batch:
                     sample = coming.result() if ahead else sampled(batch)
                 coming = None
+            if saving is not None:
+                saved(*saving)
+                saving = None
         finally:
             if coming is not None:
                 coming.cancel()
@@ -504,8 +540,10 @@ def _drop_damaged_chunks(cfg, part) -> None:
             print(f"{path.name} is damaged ({exc}): computing it again", file=sys.stderr)
 
 
-def _load_chunks(cfg, part, fresh=None):
+def _load_chunks(cfg, part, fresh=None, skip=frozenset()):
     for k, i0, i1 in _chunks(cfg):
+        if (i0, i1) in skip:
+            continue
         path = _chunk_file(part, k, i0, i1)
         if fresh is not None and path in fresh:
             yield i0, i1, fresh.pop(path)
@@ -647,72 +685,117 @@ def _max_halfwidth(cfg: CampaignConfig, part: Path) -> float:
     return worst
 
 
-def _assemble(cfg: CampaignConfig, part: Path, out_path: Path, fresh=None) -> None:
-    """Stream the chunks into one netCDF file, then rename it into place; those in
-    ``fresh`` (a :class:`_Fresh`) from memory, the others from their files."""
-    import h5netcdf
+class _ResultFile:
+    """The result file while it is written: under a temporary name beside the result,
+    renamed into place by :meth:`finish`, removed by :meth:`discard` if it never is.  Rows
+    are written a whole campaign chunk or a run of consecutive ones at a time
+    (:meth:`write`), in any order; :attr:`written` holds each chunk's ``(i0, i1)``."""
 
+    def __init__(self, cfg: CampaignConfig, out_path: Path, part: Path):
+        import h5netcdf
+
+        self.cfg, self.out_path, self.part = cfg, out_path, part
+        self.tmp = out_path.with_name(f".{out_path.name}.{os.getpid()}.tmp")
+        self.attrs = variable_attrs(_plan(cfg))
+        self.variables = {}
+        self.written = set()
+        # HDF5 chunks of the campaign's own chunk size: each campaign chunk then fills
+        # whole HDF5 chunks, written and compressed once.  (Chunks of 65536 rows took
+        # every 10^4-row write as a read, decompress and recompress of a partly written
+        # chunk: 2.6 s of a 10^5-sample run, most of the file's writing.)
+        self.chunk = min(cfg.samples, cfg.chunk_size, 2**20)
+        try:
+            self.file = h5netcdf.File(self.tmp, "w")
+            self.file.dimensions = {"sample": cfg.samples}
+        except OSError as exc:  # h5py names no errno, only its message
+            self.discard()
+            raise output_error(out_path, exc, _resume_hint(part)) from exc
+
+    def write(self, i0: int, i1: int, arrays: dict) -> None:
+        """Rows ``i0..i1`` (whole campaign chunks) of every variable."""
+        try:
+            for name, a in arrays.items():
+                if name == "sample":
+                    dtype = np.int64
+                elif name in _BOOL:
+                    dtype = np.int8
+                else:
+                    dtype = a.dtype
+                if name not in self.variables:
+                    self._create(name, dtype)
+                self.variables[name][i0:i1] = a.astype(dtype)
+        except OSError as exc:  # a full disk, ...
+            raise output_error(self.out_path, exc, _resume_hint(self.part)) from exc
+        size = self.cfg.chunk_size
+        self.written.update((c0, min(c0 + size, self.cfg.samples))
+                            for c0 in range(i0, i1, size))
+
+    def _create(self, name: str, dtype) -> None:
+        # Flags, classes and counts shrink 5-100x under gzip; the sampled and simulated
+        # floats only to 0.83 of their size, for most of the writing time (25 ms per 10^5
+        # values): they are stored as they are.  Every chunk carries a Fletcher-32
+        # checksum, so that damaged bytes are an error on reading, never numbers (gzip
+        # alone caught that only for what it compressed).
+        packed = ({"compression": "gzip", "compression_opts": 1, "shuffle": True}
+                  if np.dtype(dtype).kind in "biu" else {})
+        v = self.file.create_variable(name, ("sample",), dtype, chunks=(self.chunk,),
+                                      fletcher32=True, **packed)
+        for k, val in self.attrs.get(name, {"units": "1", "long_name": name}).items():
+            v.attrs[k] = val
+        self.variables[name] = v
+
+    def finish(self, attrs: dict) -> None:
+        try:
+            self.file.attrs.update(attrs)
+            self.file.close()
+            self.file = None
+            os.replace(self.tmp, self.out_path)
+        except OSError as exc:
+            raise output_error(self.out_path, exc, _resume_hint(self.part)) from exc
+
+    def discard(self) -> None:
+        """Close and remove the temporary file, unless :meth:`finish` renamed it."""
+        file, self.file = getattr(self, "file", None), None
+        with contextlib.suppress(Exception):
+            if file is not None:
+                file.close()
+        with contextlib.suppress(OSError):
+            self.tmp.unlink()
+
+
+def _assemble(cfg: CampaignConfig, part: Path, out_path: Path, fresh=None,
+              result: _ResultFile | None = None) -> None:
+    """Write the chunks not yet in ``result`` into it (a new :class:`_ResultFile` if none),
+    those in ``fresh`` (a :class:`_Fresh`) from memory, the others from their files, then
+    rename it into place."""
     from penrisk import __version__
 
-    plan = _plan(cfg)
-    attrs = variable_attrs(plan)
-    tmp = out_path.with_name(f".{out_path.name}.{os.getpid()}.tmp")
+    own = result is None
+    if own:
+        result = _ResultFile(cfg, out_path, part)
     try:
-        with h5netcdf.File(tmp, "w") as f:
-            f.dimensions = {"sample": cfg.samples}
-            # HDF5 chunks of the campaign's own chunk size: each campaign chunk then fills
-            # whole HDF5 chunks, written and compressed once.  (Chunks of 65536 rows took
-            # every 10^4-row write as a read, decompress and recompress of a partly written
-            # chunk: 2.6 s of a 10^5-sample run, most of the file's writing.)
-            chunk = min(cfg.samples, cfg.chunk_size, 2**20)
-            variables = {}
-            # Chunks are written in runs of at least 2^17 rows: a write costs about 1.4 ms
-            # whatever its size (a 10^6-sample campaign made 3000 of them, 4 s).
-            pending: list[tuple[int, int, dict]] = []
+        # Chunks are written in runs of at least 2^17 rows: a write costs about 1.4 ms
+        # whatever its size (a 10^6-sample campaign made 3000 of them, 4 s).
+        pending: list[tuple[int, int, dict]] = []
 
-            def flush():
-                if not pending:
-                    return
-                lo, hi = pending[0][0], pending[-1][1]
-                for name in pending[0][2]:
-                    variables[name][lo:hi] = np.concatenate([a[name] for _, _, a in pending])
+        def flush():
+            if pending:
+                result.write(pending[0][0], pending[-1][1],
+                             {name: np.concatenate([a[name] for _, _, a in pending])
+                              for name in pending[0][2]})
                 pending.clear()
 
-            for i0, i1, arrays in _load_chunks(cfg, part, fresh):
-                cast = {}
-                for name, a in arrays.items():
-                    if name == "sample":
-                        dtype = np.int64
-                    elif name in _BOOL:
-                        dtype = np.int8
-                    else:
-                        dtype = a.dtype
-                    cast[name] = a.astype(dtype)
-                    if name not in variables:
-                        # Flags, classes and counts shrink 5-100x under gzip; the sampled
-                        # and simulated floats only to 0.83 of their size, for most of the
-                        # writing time (25 ms per 10^5 values): they are stored as they are.
-                        # Every chunk carries a Fletcher-32 checksum, so that damaged bytes
-                        # are an error on reading, never numbers (gzip alone caught that
-                        # only for what it compressed).
-                        packed = ({"compression": "gzip", "compression_opts": 1,
-                                   "shuffle": True} if np.dtype(dtype).kind in "biu" else {})
-                        v = f.create_variable(name, ("sample",), dtype, chunks=(chunk,),
-                                              fletcher32=True, **packed)
-                        for k, val in attrs.get(name, {"units": "1", "long_name": name}).items():
-                            v.attrs[k] = val
-                        variables[name] = v
-                pending.append((i0, i1, cast))
-                if i1 - pending[0][0] >= 2**17:
-                    flush()
-            flush()
-            f.attrs.update(_provenance(cfg, plan, __version__))
-        os.replace(tmp, out_path)
-    except OSError as exc:  # a full disk, ...; h5py names no errno, only its message
-        raise output_error(out_path, exc, _resume_hint(part)) from exc
+        for i0, i1, arrays in _load_chunks(cfg, part, fresh, skip=frozenset(result.written)):
+            if pending and pending[-1][1] != i0:
+                flush()
+            pending.append((i0, i1, arrays))
+            if i1 - pending[0][0] >= 2**17:
+                flush()
+        flush()
+        result.finish(_provenance(cfg, _plan(cfg), __version__))
     finally:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
+        if own:
+            result.discard()
 
 
 def _provenance(cfg: CampaignConfig, plan: Plan, version: str) -> dict:
