@@ -317,9 +317,10 @@ def _chunk_file(part: Path, k: int, i0: int, i1: int) -> Path:
 
 class _Fresh(dict):
     """The arrays of the chunks this run computed and saved, by chunk file, up to
-    :data:`FRESH_MAX_BYTES`: the result is assembled from them rather than from their
-    files (reading back the 100 chunks of a 10^6-sample campaign took 0.8 s under
-    cProfile)."""
+    :data:`FRESH_MAX_BYTES`, where the result is assembled at the end (a dask run, or one
+    that grows): from them rather than from their files (reading back the 100 chunks of a
+    10^6-sample campaign took 0.8 s under cProfile).  On one machine at a fixed size the
+    result is written as the chunks come (:class:`_ResultFile`), and none are kept."""
 
     def __init__(self):
         super().__init__()
