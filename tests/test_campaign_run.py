@@ -141,23 +141,38 @@ def test_the_result_is_written_on_the_helper_thread_while_the_kernel_runs(
         reference_run, tmp_path, monkeypatch):
     """On one machine the serial runner writes each batch's chunks, and its rows of the
     result file, on its helper thread while the kernel runs the next batch
-    (runner._run_serial): the result is the reference's, every row written once, and
-    nothing is left beside it."""
+    (runner._run_serial): here each batch's write waits until the next batch's kernel has
+    started (a runner that waited for the write before the next kernel would wait out the
+    30 s and fail); the result is the reference's, every row written once, and nothing
+    is left beside it."""
     import threading
 
     import penrisk.campaign.runner as runner
 
     cfg_path, _, (ref, _) = reference_run
-    writes = []
-    real_write = runner._ResultFile.write
+    cfg = load_campaign(cfg_path)
+    writes, waited, started = [], [], []
+    cond = threading.Condition()
+    real_write, real_run = runner._ResultFile.write, runner.run_sample
 
     def write(self, i0, i1, arrays):
         writes.append((i0, i1, threading.current_thread().name))
+        if i1 < cfg.samples:
+            with cond:
+                waited.append(cond.wait_for(lambda: i1 in started, timeout=30.0))
         real_write(self, i0, i1, arrays)
 
+    def run_sample(cfg_, sample):
+        with cond:
+            started.append(int(sample.sampled["sample"][0]))
+            cond.notify_all()
+        return real_run(cfg_, sample)
+
     monkeypatch.setattr(runner._ResultFile, "write", write)
+    monkeypatch.setattr(runner, "run_sample", run_sample)
     out = tmp_path / "streamed.nc"
-    run_campaign(load_campaign(cfg_path), out, progress=False)
+    run_campaign(cfg, out, progress=False)
+    assert waited and all(waited)
     assert len(writes) >= 2 and all(t.startswith("penrisk-helper") for *_, t in writes)
     rows = sorted((i0, i1) for i0, i1, _ in writes)
     assert rows[0][0] == 0 and rows[-1][1] == N

@@ -231,7 +231,7 @@ def test_a_full_disk_during_a_run_keeps_the_chunks_for_resume(result, tmp_path, 
     assert len(list(partial_dir(out).glob("chunk_*.npz"))) == 1
     monkeypatch.undo()
 
-    # the disk fills up while the result is assembled
+    # the disk fills up while the result is written (on the runner's helper thread)
     import h5netcdf
     real_create = h5netcdf.File.create_variable
 

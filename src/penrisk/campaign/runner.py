@@ -5,9 +5,10 @@ While a campaign runs, each finished chunk is written (atomically) into
 result itself (netCDF4 through h5netcdf, written by this process only) is written under a
 temporary name beside it: on one machine as the chunks are computed, on a dask cluster or
 in a run that grows (``--until-halfwidth``) when every chunk is there.  When it is whole
-it becomes ``RESULT.nc`` by an atomic rename; then the partial directory goes.  Killing the run at any moment therefore loses at most the chunks in
-flight (on one machine, the chunks computed together in about a second: see
-:func:`_next_batch`), and ``--resume`` continues from the chunks on disk.  Because every
+it becomes ``RESULT.nc`` by an atomic rename; then the partial directory goes.  Killing
+the run at any moment therefore loses at most the chunks in flight (on one machine, the
+chunks computed together in about a second, and those of the batch before while they are
+saved: see :func:`_run_serial`), and ``--resume`` continues from the chunks on disk.  Because every
 row depends only on the config, the seed and its index, the result's data variables equal
 an uninterrupted run's exactly, whatever the chunking, thread count or cluster.
 
@@ -31,6 +32,7 @@ import pickle
 import re
 import shutil
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -291,9 +293,12 @@ def _run_locked(cfg, out_path, *, resume, overwrite, dask, progress, until_halfw
             cfg = cfg.with_overrides(samples=grown)
             fresh.prune(_chunk_file(part, k, i0, i1) for k, i0, i1 in _chunks(cfg))
             _write_manifest(part, cfg)
-        if client is not None:
+        if client is not None:  # the cluster's workers are not kept through the assembly
             client.close()
             client = None
+        if cluster is not None:
+            cluster.close()
+            cluster = None
         _assemble(cfg, part, out_path, fresh, result)
     finally:
         if result is not None:
@@ -316,7 +321,7 @@ def _chunk_file(part: Path, k: int, i0: int, i1: int) -> Path:
 
 
 class _Fresh(dict):
-    """The arrays of the chunks this run computed and saved, by chunk file, up to
+    """The arrays of the chunks this run computed, by chunk file, up to
     :data:`FRESH_MAX_BYTES`, where the result is assembled at the end (a dask run, or one
     that grows): from them rather than from their files (reading back the 100 chunks of a
     10^6-sample campaign took 0.8 s under cProfile).  On one machine at a fixed size the
@@ -465,7 +470,8 @@ BATCH_S = 1.0
 are computed together up to that (see :func:`_next_batch`), then saved one by one."""
 BATCH_MAX_SAMPLES = 2**17
 """The most samples computed together (the rows and results of 2^17 samples take about
-60 MB; sampled ahead, two batches' rows are held at once)."""
+60 MB; sampled ahead and saved behind, three batches' are held at once: the one the
+kernel runs, the next one's rows and the last one's results)."""
 
 
 def _next_batch(todo, per_sample_s):
@@ -479,7 +485,8 @@ def _next_batch(todo, per_sample_s):
     for the slower one): on the 10^6-sample Mars campaign in chunks of 10^4, 1.8 s of 19
     against chunks of 5x10^4.  Chunks computed together are saved one by one as before,
     and their numbers are the same: every row depends only on the config, the seed and its
-    index.  What a kill loses is the call in flight, about BATCH_S of work."""
+    index.  What a kill loses is the call in flight, about BATCH_S of work (and the batch
+    before while its chunks are saved)."""
     batch = [todo[0]]
     if per_sample_s is None:
         return batch
@@ -697,6 +704,10 @@ class _ResultFile:
 
         self.cfg, self.out_path, self.part = cfg, out_path, part
         self.tmp = out_path.with_name(f".{out_path.name}.{os.getpid()}.tmp")
+        # The helper thread writes while the main thread may discard (a second Ctrl-C can
+        # cut short the wait for the helper): one at a time, and no write once closed.
+        self.lock = threading.Lock()
+        self.file = None
         self.attrs = variable_attrs(_plan(cfg))
         self.variables = {}
         self.written = set()
@@ -708,12 +719,24 @@ class _ResultFile:
         try:
             self.file = h5netcdf.File(self.tmp, "w")
             self.file.dimensions = {"sample": cfg.samples}
-        except OSError as exc:  # h5py names no errno, only its message
+        except BaseException as exc:
             self.discard()
-            raise output_error(out_path, exc, _resume_hint(part)) from exc
+            if isinstance(exc, OSError):  # h5py names no errno, only its message
+                raise output_error(out_path, exc, _resume_hint(part)) from exc
+            raise
 
     def write(self, i0: int, i1: int, arrays: dict) -> None:
         """Rows ``i0..i1`` (whole campaign chunks) of every variable."""
+        size = self.cfg.chunk_size
+        assert i0 % size == 0 and (i1 % size == 0 or i1 == self.cfg.samples), (i0, i1)
+        with self.lock:
+            if self.file is None:
+                raise RuntimeError(f"{self.tmp} is closed")
+            self._write(i0, i1, arrays)
+        self.written.update((c0, min(c0 + size, self.cfg.samples))
+                            for c0 in range(i0, i1, size))
+
+    def _write(self, i0: int, i1: int, arrays: dict) -> None:
         try:
             for name, a in arrays.items():
                 if name == "sample":
@@ -727,9 +750,6 @@ class _ResultFile:
                 self.variables[name][i0:i1] = a.astype(dtype)
         except OSError as exc:  # a full disk, ...
             raise output_error(self.out_path, exc, _resume_hint(self.part)) from exc
-        size = self.cfg.chunk_size
-        self.written.update((c0, min(c0 + size, self.cfg.samples))
-                            for c0 in range(i0, i1, size))
 
     def _create(self, name: str, dtype) -> None:
         # Flags, classes and counts shrink 5-100x under gzip; the sampled and simulated
@@ -746,22 +766,24 @@ class _ResultFile:
         self.variables[name] = v
 
     def finish(self, attrs: dict) -> None:
-        try:
-            self.file.attrs.update(attrs)
-            self.file.close()
-            self.file = None
-            os.replace(self.tmp, self.out_path)
-        except OSError as exc:
-            raise output_error(self.out_path, exc, _resume_hint(self.part)) from exc
+        with self.lock:
+            try:
+                self.file.attrs.update(attrs)
+                file, self.file = self.file, None
+                file.close()
+                os.replace(self.tmp, self.out_path)
+            except OSError as exc:
+                raise output_error(self.out_path, exc, _resume_hint(self.part)) from exc
 
     def discard(self) -> None:
         """Close and remove the temporary file, unless :meth:`finish` renamed it."""
-        file, self.file = getattr(self, "file", None), None
-        with contextlib.suppress(Exception):
-            if file is not None:
-                file.close()
-        with contextlib.suppress(OSError):
-            self.tmp.unlink()
+        with self.lock:
+            file, self.file = self.file, None
+            with contextlib.suppress(Exception):
+                if file is not None:
+                    file.close()
+            with contextlib.suppress(OSError):
+                self.tmp.unlink()
 
 
 def _assemble(cfg: CampaignConfig, part: Path, out_path: Path, fresh=None,
