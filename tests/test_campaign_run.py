@@ -122,15 +122,20 @@ def test_a_run_assembles_from_kept_and_read_back_chunks_alike(reference_run, tmp
                                                                 monkeypatch):
     """A run whose size may grow (--until-halfwidth) assembles its result at the end, from
     the chunks it kept in memory, and from their files beyond runner.FRESH_MAX_BYTES: here
-    about two chunks' worth are kept."""
+    about two chunks' worth are kept.  It is held against the reference run, whose result
+    was written batch by batch while it ran: the two ways of writing agree."""
     import penrisk.campaign.runner as runner
 
     cfg_path, _, (ref, _) = reference_run
     monkeypatch.setattr(runner, "FRESH_MAX_BYTES", 2 * 200 * CHUNK)
     kept = []
     real_keep = runner._Fresh.keep
-    monkeypatch.setattr(runner._Fresh, "keep",
-                        lambda self, path, arrays: (kept.append(path), real_keep(self, path, arrays)))
+
+    def keep(self, path, arrays):
+        kept.append(path)
+        real_keep(self, path, arrays)
+
+    monkeypatch.setattr(runner._Fresh, "keep", keep)
     # a half-width of 1 is met at the first size: the run is the reference's
     run_campaign(load_campaign(cfg_path), tmp_path / "k.nc", progress=False, until_halfwidth=1.0)
     assert len(kept) == N // CHUNK

@@ -265,50 +265,57 @@ def _run_locked(cfg, out_path, *, resume, overwrite, dask, progress, until_halfw
     result = None
     try:
         try:
-            part.mkdir(exist_ok=True)
-        except OSError as exc:
-            raise output_error(part, exc) from exc
-        _write_manifest(part, cfg)
-        fresh = _Fresh()
-        if client is None and until_halfwidth is None:
-            # On one machine, at a size known before the start, the result file is written
-            # as the chunks are computed (see _ResultFile), not all at the end.
-            result = _ResultFile(cfg, out_path, part)
-        while True:
-            _run_chunks(cfg, part, client, progress, fresh, result)
-            if until_halfwidth is None:
-                break
-            width = _max_halfwidth(cfg, part)
-            limit = max_samples or 100 * cfg.samples
-            if width <= until_halfwidth or cfg.samples >= limit:
-                if width > until_halfwidth:
-                    print(f"stopped at {cfg.samples} samples (max): half-width {width:.4f} > "
-                          f"{until_halfwidth}", file=sys.stderr)
-                break
-            grown = min(limit, 2 * cfg.samples)
-            grown = int(math.ceil(grown / cfg.chunk_size) * cfg.chunk_size) if grown < limit else limit
-            if progress:
-                print(f"half-width {width:.4f} > {until_halfwidth}: growing to {grown} samples",
-                      file=sys.stderr)
-            cfg = cfg.with_overrides(samples=grown)
-            fresh.prune(_chunk_file(part, k, i0, i1) for k, i0, i1 in _chunks(cfg))
-            _write_manifest(part, cfg)
-        if client is not None:  # the cluster's workers are not kept through the assembly
-            client.close()
-            client = None
-        if cluster is not None:
-            cluster.close()
-            cluster = None
+            _make_partial(part, cfg)
+            fresh = _Fresh()
+            if client is None and until_halfwidth is None:
+                # On one machine, at a size known before the start, the result file is
+                # written as the chunks are computed (see _ResultFile), not all at the end.
+                result = _ResultFile(cfg, out_path, part)
+            cfg = _run_growing(cfg, part, client, progress, fresh, result, until_halfwidth,
+                               max_samples)
+        finally:  # the cluster's workers are not kept through the assembly
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
         _assemble(cfg, part, out_path, fresh, result)
     finally:
         if result is not None:
             result.discard()
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
     shutil.rmtree(part)
     return out_path
+
+
+def _make_partial(part: Path, cfg: CampaignConfig) -> None:
+    try:
+        part.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise output_error(part, exc) from exc
+    _write_manifest(part, cfg)
+
+
+def _run_growing(cfg, part, client, progress, fresh, result, until_halfwidth, max_samples):
+    """The chunks of ``cfg``; with ``until_halfwidth``, doubled until the widest interval is
+    that narrow (or ``max_samples``).  Returns the config of the size it ran."""
+    while True:
+        _run_chunks(cfg, part, client, progress, fresh, result)
+        if until_halfwidth is None:
+            return cfg
+        width = _max_halfwidth(cfg, part)
+        limit = max_samples or 100 * cfg.samples
+        if width <= until_halfwidth or cfg.samples >= limit:
+            if width > until_halfwidth:
+                print(f"stopped at {cfg.samples} samples (max): half-width {width:.4f} > "
+                      f"{until_halfwidth}", file=sys.stderr)
+            return cfg
+        grown = min(limit, 2 * cfg.samples)
+        grown = int(math.ceil(grown / cfg.chunk_size) * cfg.chunk_size) if grown < limit else limit
+        if progress:
+            print(f"half-width {width:.4f} > {until_halfwidth}: growing to {grown} samples",
+                  file=sys.stderr)
+        cfg = cfg.with_overrides(samples=grown)
+        fresh.prune(_chunk_file(part, k, i0, i1) for k, i0, i1 in _chunks(cfg))
+        _write_manifest(part, cfg)
 
 
 def _chunks(cfg: CampaignConfig):
@@ -417,10 +424,10 @@ def _run_serial(cfg, part, todo, bar, fresh, result=None):
         if result is not None:
             result.write(i0, i1, arrays)
 
-    def saved(future, chunks):
-        # The save's error, if any, is raised here; the progress counts saved chunks.
+    def saved(future, rows):
+        # The save's error, if any, is raised here; the progress counts saved rows.
         future.result()
-        bar.update(sum(len(next(iter(chunk.values()))) for _, chunk in chunks))
+        bar.update(rows)
 
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="penrisk-helper") as pool:
         coming = None
@@ -446,7 +453,7 @@ def _run_serial(cfg, part, todo, bar, fresh, result=None):
                 chunks = [(_chunk_file(part, k, c0, c1),
                            {name: a[c0 - i0:c1 - i0] for name, a in arrays.items()})
                           for k, c0, c1 in batch]
-                saving = (pool.submit(save, chunks, i0, i1, arrays), chunks)
+                saving = (pool.submit(save, chunks, i0, i1, arrays), i1 - i0)
                 if result is None:
                     for path, chunk in chunks:
                         fresh.keep(path, chunk)
@@ -719,10 +726,11 @@ class _ResultFile:
         try:
             self.file = h5netcdf.File(self.tmp, "w")
             self.file.dimensions = {"sample": cfg.samples}
-        except BaseException as exc:
+        except OSError as exc:  # h5py names no errno, only its message
             self.discard()
-            if isinstance(exc, OSError):  # h5py names no errno, only its message
-                raise output_error(out_path, exc, _resume_hint(part)) from exc
+            raise output_error(out_path, exc, _resume_hint(part)) from exc
+        except BaseException:
+            self.discard()
             raise
 
     def write(self, i0: int, i1: int, arrays: dict) -> None:
