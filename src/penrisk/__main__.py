@@ -1,5 +1,5 @@
 import sys
 
-from penrisk.cli import main
+from penrisk.cli import console
 
-sys.exit(main())
+sys.exit(console())
