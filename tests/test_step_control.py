@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import penrisk
-from penrisk.core.layout import DEPTH_TOL, DT, INPUTS, PEAK_TOL, ROCK_D, V0
+from penrisk.core.layout import DEPTH_TOL, DT, F_LIM, INPUTS, M_PL, PEAK_TOL, ROCK_D, V0
 from penrisk.presets import LAB, MARS_DEM, MML, SYAR, WF34
 from penrisk.rows import rows_from_table
 
@@ -189,6 +189,43 @@ def test_the_campaigns_worst_rattling_rock_hits_meet_the_tolerance():
     rows = np.concatenate(rows)
     got, _ = _assert_met(rows, 1e-4, 0.01, model=group.model, what="rattling rock hits")
     assert got["bottomed"].all() and (rows[:, ROCK_D] > 0.0).all()
+
+
+SOFT_STOP_SAMPLES = {  # sample index: (impact speed [m/s], rock diameter [m])
+    160911: (56.5548, 0.0), 55479: (40.8509, 0.2076), 156902: (41.3118, 0.2125),
+    18013: (54.0506, 0.0)}
+"""Of the Mars campaign's first 200 000 samples, the bottomed impacts on homogeneous ground
+whose payload peaks at 1e-4 m and 1 % were farthest from the same impacts at 1e-7 m
+(1.4-3.2 tolerances, unflagged; held here against a 1e-6 s step): payloads pressed onto the hard stop, or only just reaching it,
+whose peak takes all of the compression's drift since the impact on the stop's stiffness
+(docs/model/numerics.md, "What it gives")."""
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: the step control does not yet hold the "
+                   "compression's drift to what a soft contact with the hard stop needs "
+                   "(docs/model/numerics.md, 'What it gives')")
+def test_payloads_meeting_the_hard_stop_softly_meet_the_peak_tolerance():
+    """The payload's peak on its hard stop when the stroke runs out after a long crush: a
+    micrometre of drift in the compression since the impact is 3 % of the peak there.
+    Fails today (strict: it must fail, so that a fix shows): these four miss the payload
+    peak by 1.4-3.2 tolerances."""
+    from penrisk.campaign.config import load_campaign
+    from penrisk.campaign.engine import sample_rows
+
+    cfg = load_campaign(penrisk.campaign.shipped_campaign_path("mml_mars_reference"))
+    rows = []
+    for i, (v0, rock) in SOFT_STOP_SAMPLES.items():
+        (group,) = [g for g in sample_rows(cfg, i, i + 1).groups if len(g.rows)]
+        assert group.model.profile_layers is None  # homogeneous ground
+        assert group.rows[0, V0] == pytest.approx(v0, abs=1e-4), i
+        assert group.rows[0, ROCK_D] == pytest.approx(rock, abs=1e-4), i
+        rows.append(group.rows)
+    rows = np.concatenate(rows)
+    got, ref = _assert_met(rows, 1e-4, 0.01, model=group.model,
+                           what="soft contacts with the hard stop")
+    # every peak is set on the stop: above the crush force, which caps the plateau
+    crush_g = rows[:, F_LIM] / (rows[:, M_PL] * 9.80665)
+    assert got["bottomed"].all() and (ref["payload_peak_g"] > crush_g).all()
 
 
 EFFECTS = (list(penrisk.effects.LIBRARY) if FULL else ["nose_ogive", "depth_hardening"])
