@@ -244,9 +244,7 @@ def test_the_batch_is_dealt_to_the_threads_of_the_call():
         out = np.zeros((n, N_OUTPUTS))
         args = (rows, 2.0, np.full(n, -1), np.zeros((0, 1, N_TRACE)), 1, out,
                 np.zeros(0, dtype=np.int64))
-        if threads is None:
-            return k.run_batch(*args), out
-        return k.run_batch_adaptive(*args, threads), out
+        return k.run_batch(*args, threads=threads), out
 
     n0 = numba.get_num_threads()
     try:
@@ -260,8 +258,8 @@ def test_the_batch_is_dealt_to_the_threads_of_the_call():
     np.testing.assert_array_equal(one, full)
     # more lane sets than threads, to any count: which lane takes a row never changes it
     dealt, more = run(threads=5)
-    assert dealt == 5
-    np.testing.assert_array_equal(more[24:], full[24:])
+    assert dealt == (5, 5)
+    np.testing.assert_array_equal(more, full)
 
 
 def test_python_threads_take_turns_at_the_parallel_kernel():

@@ -196,21 +196,20 @@ SOFT_STOP_SAMPLES = {  # sample index: (impact speed [m/s], rock diameter [m])
     18013: (54.0506, 0.0)}
 """Of the Mars campaign's first 200 000 samples, the bottomed impacts on homogeneous ground
 whose payload peaks at 1e-4 m and 1 % were farthest from the same impacts at 1e-7 m
-(1.4-3.2 tolerances, unflagged; held here against a 1e-6 s step): payloads pressed onto the hard stop, or only just reaching it,
-whose peak takes all of the compression's drift since the impact on the stop's stiffness
-(docs/model/numerics.md, "What it gives")."""
+before the second pass (1.4-3.2 tolerances, unflagged; held here against a 1e-6 s step):
+payloads pressed onto the hard stop, or only just reaching it, whose peak takes all of the
+compression's drift since the impact on the stop's stiffness (docs/model/numerics.md, "A
+second pass for a payload pressed onto its stop")."""
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: the step control does not yet hold the "
-                   "compression's drift to what a soft contact with the hard stop needs "
-                   "(docs/model/numerics.md, 'What it gives')")
 def test_payloads_meeting_the_hard_stop_softly_meet_the_peak_tolerance():
     """The payload's peak on its hard stop when the stroke runs out after a long crush: a
     micrometre of drift in the compression since the impact is 3 % of the peak there.
-    Fails today (strict: it must fail, so that a fix shows): these four miss the payload
-    peak by 1.4-3.2 tolerances."""
+    One pass of the step control missed these four by 1.4-3.2 tolerances; the kernel's
+    second pass, at a tolerance its drift bound picks, must bring them within one."""
     from penrisk.campaign.config import load_campaign
     from penrisk.campaign.engine import sample_rows
+    from penrisk.core.layout import N_OUTPUTS, O_NSTEPS
 
     cfg = load_campaign(penrisk.campaign.shipped_campaign_path("mml_mars_reference"))
     rows = []
@@ -220,12 +219,19 @@ def test_payloads_meeting_the_hard_stop_softly_meet_the_peak_tolerance():
         assert group.rows[0, V0] == pytest.approx(v0, abs=1e-4), i
         assert group.rows[0, ROCK_D] == pytest.approx(rock, abs=1e-4), i
         rows.append(group.rows)
-    rows = np.concatenate(rows)
+    rows = _controlled(np.concatenate(rows), 1e-4, 0.01)
+    # the first pass alone: these are what its drift bound picks for a second
+    kernel = group.model.kernel
+    first = np.empty((len(rows), N_OUTPUTS))
+    kernel.run_serial_adaptive(rows, 2.0, first)
+    np.testing.assert_array_equal(kernel.soft_stop_rows(rows, first), np.arange(len(rows)))
     got, ref = _assert_met(rows, 1e-4, 0.01, model=group.model,
                            what="soft contacts with the hard stop")
     # every peak is set on the stop: above the crush force, which caps the plateau
     crush_g = rows[:, F_LIM] / (rows[:, M_PL] * 9.80665)
     assert got["bottomed"].all() and (ref["payload_peak_g"] > crush_g).all()
+    # the result counts the steps of both passes
+    assert (got["n_steps"] > first[:, O_NSTEPS]).all()
 
 
 EFFECTS = (list(penrisk.effects.LIBRARY) if FULL else ["nose_ogive", "depth_hardening"])

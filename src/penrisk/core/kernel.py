@@ -2202,7 +2202,7 @@ def run_batch_adaptive(rows, t_max, trace_slot, traces, trace_stride, out, trace
     return threads
 
 
-def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
+def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len, threads=None):
     """Integrate every row of ``rows`` (``(n, N_INPUTS + n_theta + profile)``) in parallel.
 
     ``trace_slot[i]`` is the index into ``traces`` (``(n_slots, n_records, N_TRACE)``) for
@@ -2221,9 +2221,14 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
     ``NUMBA_NUM_THREADS=1`` then ran every later campaign from the disk cache in one block,
     on one core, and a cache warmed on a small machine used only as many cores of a
     larger one.  (In a jitted function, ``get_num_threads()`` would keep it out of the
-    disk cache; an argument does not.)
+    disk cache; an argument does not.)  ``threads`` sets another count of lane sets (the
+    tests deal a batch to more lane sets than threads: no row's result may change).
+
+    Then the rows under step control whose payload set its peak softly on its hard stop,
+    where a bound of the compression's drift does not hold the peak to its tolerance
+    (:func:`soft_stop_rows`), run once more, from their start, at a tighter tolerance.
     """
-    threads = _numba.get_num_threads()
+    threads = _numba.get_num_threads() if threads is None else threads
     controlled = rows[:, DEPTH_TOL] > 0.0
     fixed_sets = controlled_sets = 0
     # The batch releases the GIL; the lock keeps two Python threads from running parallel
@@ -2235,7 +2240,75 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len):
         if controlled.any():
             controlled_sets = run_batch_adaptive(rows, t_max, trace_slot, traces,
                                                  trace_stride, out, trace_len, threads)
+            again = soft_stop_rows(rows, out)
+            if again.size:
+                tight = tightened_rows(rows, out, again)
+                redo = np.empty((again.size, out.shape[1]))
+                run_batch_adaptive(tight, t_max, trace_slot[again], traces, trace_stride,
+                                   redo, trace_len, threads)
+                merge_reruns(tight, out, again, redo)
     return fixed_sets, controlled_sets
+
+
+# ---- the payload's peak on a soft contact with its hard stop (a second pass)
+STOP_DRIFT_PER_TOL = 0.05
+"""A bound of the drift of the limiter's compression over an impact under step control,
+as a share of its ``depth_tol_m``.  A payload pressed onto its hard stop, or only just
+reaching it, when the stroke runs out after a long crush sets its peak there on the
+stop's stiffness: the drift ``dc`` moves that peak by ``k_stop dc`` (0.82 kN per
+micrometre on the Micro Mars Lander, 3.3 % of its crush force), an error the steps' own
+estimates do not see.  Over the Mars campaign's first 10^6 samples at 1e-4 m and 1 %, the
+worst such peaks missed by up to 8.4 %, a drift of 2.5 micrometres, 0.025 tolerances;
+this bound is twice that (docs/model/numerics.md)."""
+STOP_RERUN_SHARE = 0.5
+"""An impact whose peak on the stop the bound :data:`STOP_DRIFT_PER_TOL` does not hold to
+``peak_rel_tol`` is run again, from its start, at a depth tolerance that brings the bound
+to this share of ``peak_rel_tol``."""
+
+
+def _stop_peak_bound(rows, out, index):
+    """The bound of the payload peak's relative error from the compression's drift, for
+    the bottomed rows ``index`` (``k_stop STOP_DRIFT_PER_TOL depth_tol / F_peak``)."""
+    peak_force = out[index, O_PAYLOAD_G] * rows[index, M_PL] * G0
+    return (rows[index, K_STOP] * (STOP_DRIFT_PER_TOL * rows[index, DEPTH_TOL])
+            / np.maximum(peak_force, 1e-300))
+
+
+def soft_stop_rows(rows, out):
+    """The rows under step control whose payload bottomed and set a peak that the drift
+    bound (:data:`STOP_DRIFT_PER_TOL`) does not hold to ``peak_rel_tol``: 0.4 % of the
+    Mars campaign's impacts at 1e-4 m and 1 %, those whose payload peak is within about
+    17 times the crush force; none at 1e-5 m.  A hard contact's peak is set by the speed
+    the payload meets the stop at, whose error the steps' estimates bound: its error
+    stays within 0.35 % there whatever the bound says."""
+    index = np.flatnonzero((rows[:, DEPTH_TOL] > 0.0) & (out[:, O_BOTTOMED] == 1.0)
+                           & (out[:, O_DIVERGED] == 0.0))
+    bound = _stop_peak_bound(rows, out, index)
+    return index[bound > rows[index, PEAK_TOL]]
+
+
+def tightened_rows(rows, out, again):
+    """Copies of the rows ``again`` with the depth tolerance that brings their drift bound
+    to :data:`STOP_RERUN_SHARE` of their peak tolerance."""
+    bound = _stop_peak_bound(rows, out, again)
+    tight = np.ascontiguousarray(rows[again])
+    tight[:, DEPTH_TOL] *= STOP_RERUN_SHARE * rows[again, PEAK_TOL] / bound
+    return tight
+
+
+def merge_reruns(tight, out, again, redo):
+    """Put the second pass's results ``redo`` of the rows ``again`` into ``out``: the
+    steps and retries count both passes (what the impact cost); ``tolerance_missed`` also
+    where the drift bound still misses the peak tolerance at the tightened tolerance (the
+    second pass's peak fell to less than half the first's)."""
+    redo[:, O_NSTEPS] += out[again, O_NSTEPS]
+    redo[:, O_NREJ] += out[again, O_NREJ]
+    redo[:, O_DT_MIN] = np.minimum(redo[:, O_DT_MIN], out[again, O_DT_MIN])
+    redo[:, O_DT_MAX] = np.maximum(redo[:, O_DT_MAX], out[again, O_DT_MAX])
+    bottomed = np.flatnonzero(redo[:, O_BOTTOMED] == 1.0)
+    still = bottomed[_stop_peak_bound(tight, redo, bottomed) > tight[bottomed, PEAK_TOL]]
+    redo[still, O_TOL_MISSED] = 1.0
+    out[again] = redo
 
 
 @jit
@@ -2258,12 +2331,18 @@ def run_serial_adaptive(rows, t_max, out):
 
 def run_serial(rows, t_max, out):
     """The same integration on one thread, without traces (for benchmarks and dask
-    workers)."""
+    workers), the second pass of :func:`run_batch` included."""
     controlled = rows[:, DEPTH_TOL] > 0.0
     if not controlled.all():
         run_serial_fixed(rows, t_max, out)
     if controlled.any():
         run_serial_adaptive(rows, t_max, out)
+        again = soft_stop_rows(rows, out)
+        if again.size:
+            tight = tightened_rows(rows, out, again)
+            redo = np.empty((again.size, out.shape[1]))
+            run_serial_adaptive(tight, t_max, redo)
+            merge_reruns(tight, out, again, redo)
 
 
 EFFECT_GRID_Z = 12

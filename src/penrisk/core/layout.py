@@ -32,12 +32,12 @@ OUTPUTS = (
     "payload_pulse_s",     # time the payload deceleration stays above half its peak [s]
     "diverged",            # 1.0 if the state became NaN/inf or ran away
     "energy_residual",     # (E_in - E_out) / E_in of the work balance [-]
-    "n_steps",             # RK23 steps taken [-]
+    "n_steps",             # RK23 steps taken, both passes where there are two [-]
     "max_step_error_m",    # largest embedded (2nd vs 3rd order) depth error of a step [m]
     "dt_min_s",            # smallest step taken [s]
     "dt_max_s",            # largest step taken [s]
     "n_rejected",          # steps the step control rejected and retried [-]
-    "tolerance_missed",    # 1.0 if a step at the floor size missed the tolerances
+    "tolerance_missed",    # 1.0 if a step at the floor size (or a second pass) missed them
 )
 (O_DEPTH, O_PAYLOAD_G, O_NOSE_G, O_CRUSH, O_BOTTOMED, O_TIMED_OUT, O_T_STOP, O_EXPOSED,
  O_PULSE, O_DIVERGED, O_ENERGY, O_NSTEPS, O_STEP_ERR, O_DT_MIN, O_DT_MAX, O_NREJ,

@@ -170,14 +170,16 @@ IMPACT_RESULTS = (
        flag=True),
     _q("energy_residual", "1", "relative error of the work-energy balance", -_INF, _INF,
        "(E_in - E_out) / E_in"),
-    _q("n_steps", "1", "RK23 steps taken", 0, _INF),
+    _q("n_steps", "1", "RK23 steps taken (a second pass of the step control included)", 0,
+       _INF),
     _q("max_step_error_m", "m", "largest embedded error estimate of the depth in one step",
        0, _INF),
     _q("dt_min_s", "s", "smallest RK23 step taken", 0, _INF),
     _q("dt_max_s", "s", "largest RK23 step taken", 0, _INF),
     _q("n_rejected", "1", "RK23 steps rejected by the step control and retried", 0, _INF),
     _q("tolerance_missed", "1",
-       "a step at the smallest allowed size missed the tolerances: accuracy not assured",
+       "a step at the smallest allowed size, or the second pass on the hard stop, missed "
+       "the tolerances: accuracy not assured",
        flag=True),
 )
 
