@@ -53,7 +53,7 @@ from numba import prange
 from penrisk.core.forces import (FRICTION_BAND_MPS, PULSE_BINS, bearing_stiffnesses,
                                  drag_force, hermite_peak, limiter_force, pulse_add,
                                  pulse_top, pulse_width, series_stiffness)
-from penrisk.core.jit import jit, lane_inline
+from penrisk.core.jit import fetch_add, jit, lane_inline
 # >>> effect hooks
 # The baseline's neglect variants (penrisk.core.hooks).  A model with effects compiles this
 # file with the block generated for it (penrisk.effects.registry.Model.planar), as it does
@@ -1344,12 +1344,17 @@ def integrate_batch(params, out, threads):
     the vertical kernel's ``run_batch``).  Each row depends on its own inputs only, so a
     batch is bit-reproducible whatever the threads or chunks."""
     empty = np.zeros((0, N_PLANAR_TRACE))
-    # Dealt like cards to the threads, costliest first (a rock that rides on the nose: its
-    # bottomed payload rattles for thousands of steps), so that neither thread ends
-    # alone on a costly impact; prange alone gave each thread one contiguous half.
+    # Costliest first (a rock that rides on the nose: its bottomed payload rattles for
+    # thousands of steps), each thread taking the next impact from one shared position as
+    # it ends its last (penrisk.core.jit.fetch_add), so that the threads end together:
+    # prange alone gave each thread one contiguous half, and dealt like cards, a thread
+    # that drew the longer impacts held the other waiting.
     m = params.shape[0]
     order = np.argsort(-params[:, P_ROCK_L], kind="mergesort")
+    taken = np.zeros(1, dtype=np.int64)
     for b in prange(threads):
-        for k in range(b, m, threads):
+        k = fetch_add(taken, 1)
+        while k < m:
             i = order[k]
             integrate(params[i], out[i], empty, 0)
+            k = fetch_add(taken, 1)

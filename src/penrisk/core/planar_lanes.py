@@ -27,7 +27,7 @@ from numba import prange
 
 from penrisk.core.forces import (PULSE_BINS, drag_force, hermite_peak, pulse_add, pulse_bin,
                                  pulse_top)
-from penrisk.core.jit import jit, lane_inline, select
+from penrisk.core.jit import fetch_add, jit, lane_inline, select
 from penrisk.core.planar import (CREEP_SPEED_MPS, CREEP_TIME_S, N_PLANAR_TRACE, P_A_CG,
                                  P_CD, P_D, P_DEPTH_TOL, P_DT, P_F_LIM, P_FACE, P_FACE_R,
                                  P_GUARD, P_GX, P_GZ, P_HAS_LL, P_I1, P_K0, P_K_LL, P_K_S,
@@ -481,6 +481,14 @@ def run_lanes(params, index, out):
     """Run the impacts ``index`` of ``params`` (rows that :func:`lane_rows` admits) on one
     lane set, into the rows of ``out``; returns how many were given back to the scalar
     loop (which has run them)."""
+    return run_lanes_shared(params, index, out, np.zeros(1, dtype=np.int64))
+
+
+@jit
+def run_lanes_shared(params, index, out, taken):
+    """:func:`run_lanes`, each lane taking the next impact of ``index`` from the shared
+    position ``taken[0]`` (:func:`penrisk.core.jit.fetch_add`) as its own ends, so that the
+    lane sets of several threads share one list and end together."""
     W = LANES
     S = np.zeros(N_SLOTS * W)
     pulse = np.zeros((W, PULSE_BINS))
@@ -488,14 +496,13 @@ def run_lanes(params, index, out):
     lane_i = np.full(W, -1, dtype=np.int64)
     empty = np.zeros((0, N_PLANAR_TRACE))  # no trace
     m = index.shape[0]
-    taken = 0
     active = 0
     scalar = 0
     for j in range(W):
-        if taken < m:
-            lane_i[j] = index[taken]
-            _lane_load(params, index[taken], j, S, pulse, P)
-            taken += 1
+        k = fetch_add(taken, 1)
+        if k < m:
+            lane_i[j] = index[k]
+            _lane_load(params, index[k], j, S, pulse, P)
             active += 1
         else:
             _lane_idle(j, S)
@@ -527,10 +534,10 @@ def run_lanes(params, index, out):
                     _lane_finish(out[i], P[j], S, j, pulse[j])
                     done = True
             if done:
-                if taken < m:
-                    lane_i[j] = index[taken]
-                    _lane_load(params, index[taken], j, S, pulse, P)
-                    taken += 1
+                k = fetch_add(taken, 1)
+                if k < m:
+                    lane_i[j] = index[k]
+                    _lane_load(params, index[k], j, S, pulse, P)
                 else:
                     lane_i[j] = -1
                     _lane_idle(j, S)
@@ -541,9 +548,13 @@ def run_lanes(params, index, out):
 @jit(parallel=True)
 def run_lanes_batch(params, index, out, threads):
     """:func:`run_lanes` on ``threads`` threads (``numba.get_num_threads()`` at the call,
-    as :func:`penrisk.core.planar.integrate_batch`), the impacts ``index`` dealt like cards
-    to one lane set each; returns how many impacts the scalar loop took back."""
+    as :func:`penrisk.core.planar.integrate_batch`), one lane set each, every lane taking
+    the next impact of ``index`` from one shared position as its own ends (as the vertical
+    kernel's ``run_batch_adaptive``: dealt out before the start, a thread that drew the
+    longer impacts, or shared its core, held the other waiting at the batch's end);
+    returns how many impacts the scalar loop took back."""
     counts = np.zeros(threads, dtype=np.int64)
+    taken = np.zeros(1, dtype=np.int64)
     for b in prange(threads):
-        counts[b] = run_lanes(params, index[b::threads], out)
+        counts[b] = run_lanes_shared(params, index, out, taken)
     return counts.sum()
