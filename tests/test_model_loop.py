@@ -479,6 +479,26 @@ def test_resume_refuses_chunks_of_another_penrisk_version(tmp_path):
         run_campaign(load_campaign(cfg_path), out, resume=True, progress=False)
 
 
+def test_resume_refuses_chunks_of_other_model_code(tmp_path):
+    """A development install keeps its version while its kernel changes: chunks computed
+    by other core sources may hold other numbers, and are not mixed in."""
+    from penrisk.campaign import ResumeError, load_campaign, run_campaign
+    from penrisk.campaign.runner import _write_manifest, partial_dir
+    cfg_path = _campaign(tmp_path, '[soils.s]\npreset = "mars-dem"\n', "s = 1.0")
+    out = tmp_path / "r.nc"
+    part = partial_dir(out)
+    part.mkdir()
+    _write_manifest(part, load_campaign(cfg_path))
+    manifest = json.loads((part / "manifest.json").read_text())
+    assert len(manifest["core_digest"]) == 16
+    for digest in ("0123456789abcdef", None):  # another build; a manifest from before
+        manifest["core_digest"] = digest
+        (part / "manifest.json").write_text(json.dumps(manifest))
+        with pytest.raises(ResumeError, match=r"penrisk's model code \(its core sources\) "
+                           "changed"):
+            run_campaign(load_campaign(cfg_path), out, resume=True, progress=False)
+
+
 def test_diagnose_takes_a_model_file_as_its_base(calibrated, tmp_path):
     tmp, camp, _, files, cal = calibrated
     out = tmp_path / "d.json"

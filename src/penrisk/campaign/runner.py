@@ -163,9 +163,10 @@ def _remove_orphans(out_path: Path, part: Path) -> None:
 
 def _manifest(cfg: CampaignConfig) -> dict:
     from penrisk import __version__
+    from penrisk.effects.registry import core_source_digest
     return {"config_hash": cfg.hash, "config_path": str(cfg.path), "seed": cfg.seed,
             "samples": cfg.samples, "sampler": cfg.sampler, "chunk_size": cfg.chunk_size,
-            "penrisk_version": __version__,
+            "penrisk_version": __version__, "core_digest": core_source_digest(),
             "text_hash": hashlib.sha256(cfg.text.encode()).hexdigest(),
             "depends": [list(d) for d in cfg.depends], "overrides": cfg.overrides}
 
@@ -589,13 +590,15 @@ def _check_manifest(cfg: CampaignConfig, part: Path, growing: bool) -> None:
     except (FileNotFoundError, json.JSONDecodeError):
         raise ResumeError(f"{part} has no readable manifest.json; delete it to start afresh") from None
     new = _manifest(cfg)
-    # The penrisk version too: chunks of another version may hold other numbers.
+    # The penrisk version and its core sources too: chunks of another version, or of
+    # another build of the same version (a development install), may hold other numbers.
     changed = [k for k in ("config_hash", "seed", "samples", "sampler", "chunk_size",
-                           "penrisk_version")
+                           "penrisk_version", "core_digest")
                if old.get(k) != new[k] and not (growing and k == "samples")]
     if changed:
-        details = ", ".join(f"{k} ({old.get(k)} -> {new[k]})" if k != "config_hash"
-                            else _what_changed(old, new) for k in changed)
+        details = ", ".join(_what_changed(old, new) if k == "config_hash"
+                            else "penrisk's model code (its core sources)" if k == "core_digest"
+                            else f"{k} ({old.get(k)} -> {new[k]})" for k in changed)
         raise ResumeError(f"cannot resume {part}: {details} changed since the interrupted run; "
                           "run with the same config, seed and --samples, or delete the directory")
 

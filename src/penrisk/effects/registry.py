@@ -89,6 +89,13 @@ def _core_digest() -> bytes:
     return digest
 
 
+def core_source_digest() -> str:
+    """A short digest of every core source (:func:`_core_digest`): results computed by
+    code of another digest may hold other numbers (a campaign's ``--resume`` refuses
+    chunks of another, see ``penrisk.campaign.runner``)."""
+    return _core_digest().hex()[:16]
+
+
 def cache_dir() -> Path:
     root = os.environ.get("PENRISK_CACHE_DIR")
     base = Path(root) if root else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "penrisk"
