@@ -232,6 +232,64 @@ def test_payloads_meeting_the_hard_stop_softly_meet_the_peak_tolerance():
     assert got["bottomed"].all() and (ref["payload_peak_g"] > crush_g).all()
     # the result counts the steps of both passes
     assert (got["n_steps"] > first[:, O_NSTEPS]).all()
+    # one thread, no trace (run_serial: dask's workers, a trace's sizing) takes it too
+    serial, _ = penrisk.run_rows(rows, model=group.model, parallel=False)
+    for name in ("depth_m", "payload_peak_g", "n_steps", "tolerance_missed"):
+        np.testing.assert_array_equal(serial[name], got[name], err_msg=name)
+    # and the trace is the second pass's: it tops out at the result's peak
+    _, (trace,) = penrisk.run_rows(rows, model=group.model, trace_rows=[0])
+    assert float(trace["payload_g"].max()) == pytest.approx(got["payload_peak_g"][0], rel=1e-3)
+
+    # The planar model takes the same pass, on its scalar loop's step control: the same
+    # impacts at zero angles, against its own fixed 1e-6 s step.  (One pass missed 18013
+    # by 1.5 %.  On the planar step 160911 stops short of the stop by micrometres, which
+    # the fine step does not: its peak is the crush force, 0.7 % off, and not picked.)
+    from penrisk.core.planar import P_DEPTH_TOL, P_DT, P_PEAK_TOL
+    from penrisk.planar import params_from_rows, run_planar_rows
+
+    params = params_from_rows(rows, {}, 30.0)
+    planar = run_planar_rows(params)
+    fine = params.copy()
+    fine[:, P_DEPTH_TOL], fine[:, P_PEAK_TOL], fine[:, P_DT] = 0.0, 0.0, 1e-6
+    planar_ref = run_planar_rows(fine)
+    rel = np.abs(planar["payload_peak_g"] / planar_ref["payload_peak_g"] - 1.0)
+    assert rel.max() <= 0.01, rel
+    assert not planar["tolerance_missed"].any()
+    assert (planar["n_steps"] > 2 * planar["n_rejected"]).all()
+
+
+def test_the_second_pass_flags_what_it_cannot_mend():
+    """penrisk.core.stop_pass on numbers worked by hand: the bound, the tightened tolerance
+    and its floor, the merge, and the flag where a second pass did not run or its bound
+    still misses."""
+    from penrisk.core import stop_pass as sp
+
+    # MML: k_stop 8.1667e8 N/m, 10 kg payload, peak at its 24.5 kN crush force
+    crush_g = 24500.0 / (10.0 * 9.80665)
+    bound = sp.peak_error_bound(np.array([8.1667e8]), np.array([10.0]), np.array([1e-4]),
+                                np.array([crush_g]))
+    assert bound[0] == pytest.approx(8.1667e8 * 0.05 * 1e-4 / 24500.0, rel=1e-12)  # 0.167
+    np.testing.assert_allclose(sp.tightened_tolerance(np.array([1e-4]), np.array([0.01]),
+                                                      bound), [1e-4 * 0.5 * 0.01 / bound[0]])
+    # a peak tolerance of 0 cannot be met by any drift: the floor, then a flag
+    assert sp.tightened_tolerance(np.array([1e-4]), np.array([0.0]), bound)[0] == 1e-4 * 0.01
+    # picked: controlled, bottomed, neither diverged nor timed out, bound over peak_tol
+    picked = sp.second_pass_rows(np.array([1e-4, 0.0, 1e-4, 1e-4, 1e-4, 1e-4]),
+                                 np.full(6, 0.01), np.array([0.2, 0.2, 0.2, 0.2, 0.2, 0.005]),
+                                 np.array([1.0, 1.0, 0.0, 1.0, 1.0, 1.0]),
+                                 np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0]),
+                                 np.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0]))
+    np.testing.assert_array_equal(picked, [0])
+    # the merge: columns (n_steps, n_rejected, dt_min, dt_max, missed) = (0, 1, 2, 3, 4)
+    out = np.array([[100.0, 10.0, 1e-6, 1e-4, 0.0, 7.0]] * 3)
+    redo = np.array([[200.0, 20.0, 2e-6, 5e-5, 0.0, 8.0],
+                     [300.0, 30.0, 5e-7, 2e-4, 0.0, 9.0],
+                     [np.nan] * 6])  # a row the second pass did not run
+    sp.merge_second_pass(out, np.arange(3), redo, np.array([False, True, False]),
+                         (0, 1, 2, 3, 4))
+    np.testing.assert_array_equal(out, [[300.0, 30.0, 1e-6, 1e-4, 0.0, 8.0],
+                                        [400.0, 40.0, 5e-7, 2e-4, 1.0, 9.0],
+                                        [100.0, 10.0, 1e-6, 1e-4, 1.0, 7.0]])
 
 
 EFFECTS = (list(penrisk.effects.LIBRARY) if FULL else ["nose_ogive", "depth_hardening"])

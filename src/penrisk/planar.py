@@ -25,6 +25,7 @@ import numba
 import numpy as np
 
 from penrisk.core import planar as core
+from penrisk.core import stop_pass
 from penrisk.core.profile import LAYER_FIELDS
 from penrisk.errors import InputError
 from penrisk.parameters import PLANAR_KEYS, Impact, ParameterError
@@ -195,6 +196,12 @@ def run_planar_rows(params: np.ndarray, *, parallel: bool = True,
     :func:`penrisk.simulate.run_rows` gives a vertical batch's (flags as bool, step counts
     as int, the crush in mm, the tilt from vertical in degrees), plus the planar outputs
     (docs/model/planar.md)."""
+    return _run_planar_rows(params, parallel, model)[0]
+
+
+def _run_planar_rows(params, parallel, model):
+    """:func:`run_planar_rows`, and the parameter vectors each impact's last pass ran on
+    (those of the impacts that took the second pass at their tightened tolerance)."""
     from penrisk.effects.registry import BASELINE
 
     params = np.ascontiguousarray(params, dtype=float)
@@ -229,6 +236,7 @@ def run_planar_rows(params: np.ndarray, *, parallel: bool = True,
         sub = np.zeros((len(rest), core.N_PLANAR_OUTPUTS))
         _run_scalar(module, np.ascontiguousarray(params[rest]), sub, parallel)
         out[rest] = sub
+    ran_on = _second_pass(module, params, out, parallel)
     res = {name: out[:, k] for k, name in enumerate(core.PLANAR_OUTPUTS)}
     flags = ("bottomed", "timed_out", "diverged", "tolerance_missed", "ricochet")
     results = {k: (v == 1.0) if k in flags else v for k, v in res.items()}
@@ -237,12 +245,41 @@ def run_planar_rows(params: np.ndarray, *, parallel: bool = True,
     results["crush_mm"] = results.pop("crush_m") * 1e3
     results["tilt_deg"] = np.degrees(results.pop("tilt_rad") + params[:, core.P_SLOPE])
     results["exposed_length_m"] = params[:, core.P_L] - res["embedded_length_m"]
-    return results
+    return results, ran_on
 
 
 LANES_MIN = 16
 """The fewest lane rows that go to the lanes: one lane set (below it, the idle lanes'
 share of each pass makes the scalar loop the faster)."""
+
+
+def _second_pass(module, params, out, parallel):
+    """The step control's second pass for a payload pressed softly onto its hard stop
+    (:mod:`penrisk.core.stop_pass`, as the vertical kernel's ``run_batch`` takes it), on
+    the scalar loop, which runs every row under step control.  Returns the parameter
+    vectors each impact's last pass ran on (``params`` itself where none took it)."""
+    bound = stop_pass.peak_error_bound(params[:, core.P_K_STOP], params[:, core.P_M2],
+                                       params[:, core.P_DEPTH_TOL], out[:, core.O_PAYLOAD_G])
+    again = stop_pass.second_pass_rows(params[:, core.P_DEPTH_TOL], params[:, core.P_PEAK_TOL],
+                                       bound, out[:, core.O_BOTTOMED], out[:, core.O_DIVERGED],
+                                       out[:, core.O_TIMED_OUT])
+    if not again.size:
+        return params
+    tight = np.ascontiguousarray(params[again])
+    tight[:, core.P_DEPTH_TOL] = stop_pass.tightened_tolerance(
+        tight[:, core.P_DEPTH_TOL], tight[:, core.P_PEAK_TOL], bound[again])
+    redo = np.full((again.size, core.N_PLANAR_OUTPUTS), np.nan)
+    _run_scalar(module, tight, redo, parallel)
+    bound_after = stop_pass.peak_error_bound(tight[:, core.P_K_STOP], tight[:, core.P_M2],
+                                             tight[:, core.P_DEPTH_TOL],
+                                             redo[:, core.O_PAYLOAD_G])
+    still = (redo[:, core.O_BOTTOMED] == 1.0) & (bound_after > tight[:, core.P_PEAK_TOL])
+    stop_pass.merge_second_pass(out, again, redo, still, (core.O_NSTEPS, core.O_NREJ,
+                                                          core.O_DT_MIN, core.O_DT_MAX,
+                                                          core.O_TOL_MISSED))
+    ran_on = params.copy()
+    ran_on[again] = tight
+    return ran_on
 
 
 def _run_scalar(module, params, out, parallel):
@@ -337,13 +374,14 @@ def simulate_planar(impact: Impact, *, model=None, trace: bool = True) -> Planar
 
     model = (BASELINE if model is None else model).for_impact(impact)
     p = planar_params(impact, model)
-    values = {k: v[0].item()
-              for k, v in run_planar_rows(p[None, :], parallel=False, model=model).items()}
+    results, ran_on = _run_planar_rows(p[None, :], False, model)
+    values = {k: v[0].item() for k, v in results.items()}
     records = None
-    if trace:  # a second run, into a trace as long as the first one's steps
+    if trace:  # a run again, into a trace as long as the steps the results took, of the
+        # pass that gave them (the second, at its tighter tolerance, where there were two)
         cap = values["n_steps"] + 2
         records = np.zeros((cap, core.N_PLANAR_TRACE))
-        records = records[:model.planar.integrate(p, np.zeros(core.N_PLANAR_OUTPUTS),
+        records = records[:model.planar.integrate(ran_on[0], np.zeros(core.N_PLANAR_OUTPUTS),
                                                   records, cap)]
     names = [f.name for f in dataclasses.fields(PlanarResult) if f.name != "trace"]
     return PlanarResult(**{k: values[k] for k in names},

@@ -46,6 +46,8 @@ from numba import prange
 from penrisk.core.jit import PARALLEL_LOCK, fetch_add, jit, lane_inline, select
 
 from penrisk.core.forces import PULSE_BINS
+from penrisk.core.stop_pass import (merge_second_pass, peak_error_bound, second_pass_rows,
+                                    tightened_tolerance)
 from penrisk.core.forces import pulse_add as _pulse_add
 from penrisk.core.forces import pulse_bin as _pulse_bin
 from penrisk.core.forces import pulse_top as _pulse_top
@@ -2243,72 +2245,45 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len, thr
             again = soft_stop_rows(rows, out)
             if again.size:
                 tight = tightened_rows(rows, out, again)
-                redo = np.empty((again.size, out.shape[1]))
+                redo = np.full((again.size, out.shape[1]), np.nan)
                 run_batch_adaptive(tight, t_max, trace_slot[again], traces, trace_stride,
                                    redo, trace_len, threads)
                 merge_reruns(tight, out, again, redo)
     return fixed_sets, controlled_sets
 
 
-# ---- the payload's peak on a soft contact with its hard stop (a second pass)
-STOP_DRIFT_PER_TOL = 0.05
-"""A bound of the drift of the limiter's compression over an impact under step control,
-as a share of its ``depth_tol_m``.  A payload pressed onto its hard stop, or only just
-reaching it, when the stroke runs out after a long crush sets its peak there on the
-stop's stiffness: the drift ``dc`` moves that peak by ``k_stop dc`` (0.82 kN per
-micrometre on the Micro Mars Lander, 3.3 % of its crush force), an error the steps' own
-estimates do not see.  Over the Mars campaign's first 10^6 samples at 1e-4 m and 1 %, the
-worst such peaks missed by up to 8.4 %, a drift of 2.5 micrometres, 0.025 tolerances;
-this bound is twice that (docs/model/numerics.md)."""
-STOP_RERUN_SHARE = 0.5
-"""An impact whose peak on the stop the bound :data:`STOP_DRIFT_PER_TOL` does not hold to
-``peak_rel_tol`` is run again, from its start, at a depth tolerance that brings the bound
-to this share of ``peak_rel_tol``."""
-
-
-def _stop_peak_bound(rows, out, index):
-    """The bound of the payload peak's relative error from the compression's drift, for
-    the bottomed rows ``index`` (``k_stop STOP_DRIFT_PER_TOL depth_tol / F_peak``)."""
-    peak_force = out[index, O_PAYLOAD_G] * rows[index, M_PL] * G0
-    return (rows[index, K_STOP] * (STOP_DRIFT_PER_TOL * rows[index, DEPTH_TOL])
-            / np.maximum(peak_force, 1e-300))
-
-
+# ---- the payload's peak on a soft contact with its hard stop: the second pass
+# (penrisk.core.stop_pass, on this kernel's rows and outputs)
 def soft_stop_rows(rows, out):
-    """The rows under step control whose payload bottomed and set a peak that the drift
-    bound (:data:`STOP_DRIFT_PER_TOL`) does not hold to ``peak_rel_tol``: 0.4 % of the
-    Mars campaign's impacts at 1e-4 m and 1 %, those whose payload peak is within about
-    17 times the crush force; none at 1e-5 m.  A hard contact's peak is set by the speed
-    the payload meets the stop at, whose error the steps' estimates bound: its error
-    stays within 0.35 % there whatever the bound says."""
-    index = np.flatnonzero((rows[:, DEPTH_TOL] > 0.0) & (out[:, O_BOTTOMED] == 1.0)
-                           & (out[:, O_DIVERGED] == 0.0))
-    bound = _stop_peak_bound(rows, out, index)
-    return index[bound > rows[index, PEAK_TOL]]
+    """The rows under step control that take the second pass (:mod:`penrisk.core.stop_pass`):
+    bottomed payloads whose peak the compression's drift bound does not hold to
+    ``peak_rel_tol``: 1.5 % of the Mars campaign's impacts at 1e-4 m and 1 %, those whose
+    payload peak is within about 17 times the crush force; none at 1e-5 m."""
+    bound = peak_error_bound(rows[:, K_STOP], rows[:, M_PL], rows[:, DEPTH_TOL],
+                             out[:, O_PAYLOAD_G])
+    return second_pass_rows(rows[:, DEPTH_TOL], rows[:, PEAK_TOL], bound, out[:, O_BOTTOMED],
+                            out[:, O_DIVERGED], out[:, O_TIMED_OUT])
 
 
 def tightened_rows(rows, out, again):
-    """Copies of the rows ``again`` with the depth tolerance that brings their drift bound
-    to :data:`STOP_RERUN_SHARE` of their peak tolerance."""
-    bound = _stop_peak_bound(rows, out, again)
+    """Copies of the rows ``again`` at the second pass's depth tolerance."""
     tight = np.ascontiguousarray(rows[again])
-    tight[:, DEPTH_TOL] *= STOP_RERUN_SHARE * rows[again, PEAK_TOL] / bound
+    bound = peak_error_bound(tight[:, K_STOP], tight[:, M_PL], tight[:, DEPTH_TOL],
+                             out[again, O_PAYLOAD_G])
+    tight[:, DEPTH_TOL] = tightened_tolerance(tight[:, DEPTH_TOL], tight[:, PEAK_TOL], bound)
     return tight
 
 
 def merge_reruns(tight, out, again, redo):
-    """Put the second pass's results ``redo`` of the rows ``again`` into ``out``: the
-    steps and retries count both passes (what the impact cost); ``tolerance_missed`` also
-    where the drift bound still misses the peak tolerance at the tightened tolerance (the
-    second pass's peak fell to less than half the first's)."""
-    redo[:, O_NSTEPS] += out[again, O_NSTEPS]
-    redo[:, O_NREJ] += out[again, O_NREJ]
-    redo[:, O_DT_MIN] = np.minimum(redo[:, O_DT_MIN], out[again, O_DT_MIN])
-    redo[:, O_DT_MAX] = np.maximum(redo[:, O_DT_MAX], out[again, O_DT_MAX])
-    bottomed = np.flatnonzero(redo[:, O_BOTTOMED] == 1.0)
-    still = bottomed[_stop_peak_bound(tight, redo, bottomed) > tight[bottomed, PEAK_TOL]]
-    redo[still, O_TOL_MISSED] = 1.0
-    out[again] = redo
+    """The second pass's outputs ``redo`` of the rows ``again`` (run as ``tight``) into
+    ``out`` (:func:`penrisk.core.stop_pass.merge_second_pass`); ``tolerance_missed`` also
+    where the bound still misses at the tightened tolerance (the second pass's peak fell to
+    less than half the first's, or the tightening met its floor)."""
+    bound = peak_error_bound(tight[:, K_STOP], tight[:, M_PL], tight[:, DEPTH_TOL],
+                             redo[:, O_PAYLOAD_G])
+    still = (redo[:, O_BOTTOMED] == 1.0) & (bound > tight[:, PEAK_TOL])
+    merge_second_pass(out, again, redo, still, (O_NSTEPS, O_NREJ, O_DT_MIN, O_DT_MAX,
+                                                O_TOL_MISSED))
 
 
 @jit
@@ -2340,7 +2315,7 @@ def run_serial(rows, t_max, out):
         again = soft_stop_rows(rows, out)
         if again.size:
             tight = tightened_rows(rows, out, again)
-            redo = np.empty((again.size, out.shape[1]))
+            redo = np.full((again.size, out.shape[1]), np.nan)
             run_serial_adaptive(tight, t_max, redo)
             merge_reruns(tight, out, again, redo)
 
