@@ -464,17 +464,24 @@ def test_sensitivity_ranks_effect_parameters_like_any_input(tmp_path):
     assert abs(res.index("depth_m", "layer.unused")) < 1e-12
 
 
-def test_resume_refuses_chunks_of_another_penrisk_version(tmp_path):
-    from penrisk.campaign import ResumeError, load_campaign, run_campaign
+def _interrupted(tmp_path):
+    """A campaign and the manifest an interrupted run of it left: ``(config path, result
+    path, manifest path, manifest)``."""
+    from penrisk.campaign import load_campaign
     from penrisk.campaign.runner import _write_manifest, partial_dir
     cfg_path = _campaign(tmp_path, '[soils.s]\npreset = "mars-dem"\n', "s = 1.0")
     out = tmp_path / "r.nc"
     part = partial_dir(out)
     part.mkdir()
     _write_manifest(part, load_campaign(cfg_path))
-    manifest = json.loads((part / "manifest.json").read_text())
+    return cfg_path, out, part / "manifest.json", json.loads((part / "manifest.json").read_text())
+
+
+def test_resume_refuses_chunks_of_another_penrisk_version(tmp_path):
+    from penrisk.campaign import ResumeError, load_campaign, run_campaign
+    cfg_path, out, path, manifest = _interrupted(tmp_path)
     manifest["penrisk_version"] = "0.0.9"
-    (part / "manifest.json").write_text(json.dumps(manifest))
+    path.write_text(json.dumps(manifest))
     with pytest.raises(ResumeError, match=r"penrisk_version \(0.0.9 -> "):
         run_campaign(load_campaign(cfg_path), out, resume=True, progress=False)
 
@@ -483,17 +490,11 @@ def test_resume_refuses_chunks_of_other_model_code(tmp_path):
     """A development install keeps its version while its kernel changes: chunks computed
     by other core sources may hold other numbers, and are not mixed in."""
     from penrisk.campaign import ResumeError, load_campaign, run_campaign
-    from penrisk.campaign.runner import _write_manifest, partial_dir
-    cfg_path = _campaign(tmp_path, '[soils.s]\npreset = "mars-dem"\n', "s = 1.0")
-    out = tmp_path / "r.nc"
-    part = partial_dir(out)
-    part.mkdir()
-    _write_manifest(part, load_campaign(cfg_path))
-    manifest = json.loads((part / "manifest.json").read_text())
+    cfg_path, out, path, manifest = _interrupted(tmp_path)
     assert len(manifest["core_digest"]) == 16
     for digest in ("0123456789abcdef", None):  # another build; a manifest from before
         manifest["core_digest"] = digest
-        (part / "manifest.json").write_text(json.dumps(manifest))
+        path.write_text(json.dumps(manifest))
         with pytest.raises(ResumeError, match=r"penrisk's model code \(its core sources\) "
                            "changed"):
             run_campaign(load_campaign(cfg_path), out, resume=True, progress=False)

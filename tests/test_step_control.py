@@ -157,6 +157,24 @@ def test_tolerances_are_met_over_the_mars_campaign_samples(depth_tol):
     assert bottomed > 0.1 * N_CAMPAIGN  # the hard cases are in the sample
 
 
+def _campaign_samples(samples):
+    """The Mars campaign's rows of ``samples`` (index: (impact speed, rock diameter)), all
+    on homogeneous ground, checked against the values they were picked at; and their
+    model."""
+    from penrisk.campaign.config import load_campaign
+    from penrisk.campaign.engine import sample_rows
+
+    cfg = load_campaign(penrisk.campaign.shipped_campaign_path("mml_mars_reference"))
+    rows = []
+    for i, (v0, rock) in samples.items():
+        (group,) = [g for g in sample_rows(cfg, i, i + 1).groups if len(g.rows)]
+        assert group.model.profile_layers is None  # homogeneous ground
+        assert group.rows[0, V0] == pytest.approx(v0, abs=1e-4), i
+        assert group.rows[0, ROCK_D] == pytest.approx(rock, abs=1e-4), i
+        rows.append(group.rows)
+    return np.concatenate(rows), group.model
+
+
 RATTLING_SAMPLES = {  # sample index: (impact speed [m/s], rock diameter [m])
     618074: (58.7488, 0.2134), 819458: (55.5365, 0.3259), 834325: (48.3106, 0.3521),
     616675: (57.1507, 0.4428), 569750: (58.9684, 0.3248), 213117: (47.5096, 0.2811),
@@ -175,19 +193,8 @@ def test_the_campaigns_worst_rattling_rock_hits_meet_the_tolerance():
     full local tolerance on a used stroke, 8 of them missed 1e-4 m by 1.12-1.82 tolerances,
     unflagged (test_tolerances_are_met_over_the_mars_campaign_samples, at 3000 samples,
     never met one)."""
-    from penrisk.campaign.config import load_campaign
-    from penrisk.campaign.engine import sample_rows
-
-    cfg = load_campaign(penrisk.campaign.shipped_campaign_path("mml_mars_reference"))
-    rows = []
-    for i, (v0, rock) in RATTLING_SAMPLES.items():
-        (group,) = [g for g in sample_rows(cfg, i, i + 1).groups if len(g.rows)]
-        assert group.model.profile_layers is None  # homogeneous ground
-        assert group.rows[0, V0] == pytest.approx(v0, abs=1e-4), i
-        assert group.rows[0, ROCK_D] == pytest.approx(rock, abs=1e-4), i
-        rows.append(group.rows)
-    rows = np.concatenate(rows)
-    got, _ = _assert_met(rows, 1e-4, 0.01, model=group.model, what="rattling rock hits")
+    rows, model = _campaign_samples(RATTLING_SAMPLES)
+    got, _ = _assert_met(rows, 1e-4, 0.01, model=model, what="rattling rock hits")
     assert got["bottomed"].all() and (rows[:, ROCK_D] > 0.0).all()
 
 
@@ -207,25 +214,16 @@ def test_payloads_meeting_the_hard_stop_softly_meet_the_peak_tolerance():
     micrometre of drift in the compression since the impact is 3 % of the peak there.
     One pass of the step control missed these four by 1.4-3.2 tolerances; the kernel's
     second pass, at a tolerance its drift bound picks, must bring them within one."""
-    from penrisk.campaign.config import load_campaign
-    from penrisk.campaign.engine import sample_rows
     from penrisk.core.layout import N_OUTPUTS, O_NSTEPS
 
-    cfg = load_campaign(penrisk.campaign.shipped_campaign_path("mml_mars_reference"))
-    rows = []
-    for i, (v0, rock) in SOFT_STOP_SAMPLES.items():
-        (group,) = [g for g in sample_rows(cfg, i, i + 1).groups if len(g.rows)]
-        assert group.model.profile_layers is None  # homogeneous ground
-        assert group.rows[0, V0] == pytest.approx(v0, abs=1e-4), i
-        assert group.rows[0, ROCK_D] == pytest.approx(rock, abs=1e-4), i
-        rows.append(group.rows)
-    rows = _controlled(np.concatenate(rows), 1e-4, 0.01)
+    rows, model = _campaign_samples(SOFT_STOP_SAMPLES)
+    rows = _controlled(rows, 1e-4, 0.01)
     # the first pass alone: these are what its drift bound picks for a second
-    kernel = group.model.kernel
+    kernel = model.kernel
     first = np.empty((len(rows), N_OUTPUTS))
     kernel.run_serial_adaptive(rows, 2.0, first)
     np.testing.assert_array_equal(kernel.soft_stop_rows(rows, first), np.arange(len(rows)))
-    got, ref = _assert_met(rows, 1e-4, 0.01, model=group.model,
+    got, ref = _assert_met(rows, 1e-4, 0.01, model=model,
                            what="soft contacts with the hard stop")
     # every peak is set on the stop: above the crush force, which caps the plateau
     crush_g = rows[:, F_LIM] / (rows[:, M_PL] * 9.80665)
@@ -233,11 +231,11 @@ def test_payloads_meeting_the_hard_stop_softly_meet_the_peak_tolerance():
     # the result counts the steps of both passes
     assert (got["n_steps"] > first[:, O_NSTEPS]).all()
     # one thread, no trace (run_serial: dask's workers, a trace's sizing) takes it too
-    serial, _ = penrisk.run_rows(rows, model=group.model, parallel=False)
+    serial, _ = penrisk.run_rows(rows, model=model, parallel=False)
     for name in ("depth_m", "payload_peak_g", "n_steps", "tolerance_missed"):
         np.testing.assert_array_equal(serial[name], got[name], err_msg=name)
     # and the trace is the second pass's: it tops out at the result's peak
-    _, (trace,) = penrisk.run_rows(rows, model=group.model, trace_rows=[0])
+    _, (trace,) = penrisk.run_rows(rows, model=model, trace_rows=[0])
     assert float(trace["payload_g"].max()) == pytest.approx(got["payload_peak_g"][0], rel=1e-3)
 
     # The planar model takes the same pass, on its scalar loop's step control: the same
