@@ -2258,7 +2258,7 @@ def soft_stop_rows(rows, out):
     """The rows under step control that take the second pass (:mod:`penrisk.core.stop_pass`):
     bottomed payloads whose peak the compression's drift bound does not hold to
     ``peak_rel_tol``: 1.5 % of the Mars campaign's impacts at 1e-4 m and 1 %, those whose
-    payload peak is within about 17 times the crush force; none at 1e-5 m."""
+    payload peak is within about 17 times the crush force (at 1e-5 m, 1.7 times)."""
     bound = peak_error_bound(rows[:, K_STOP], rows[:, M_PL], rows[:, DEPTH_TOL],
                              out[:, O_PAYLOAD_G])
     return second_pass_rows(rows[:, DEPTH_TOL], rows[:, PEAK_TOL], bound, out[:, O_BOTTOMED],
