@@ -222,7 +222,12 @@ def test_payloads_meeting_the_hard_stop_softly_meet_the_peak_tolerance():
     kernel = model.kernel
     first = np.empty((len(rows), N_OUTPUTS))
     kernel.run_serial_adaptive(rows, 2.0, first)
-    np.testing.assert_array_equal(kernel.soft_stop_rows(rows, first), np.arange(len(rows)))
+    picked = []
+    kernel.soft_stop_pass(rows, first.copy(), lambda tight, again, redo: picked.append(
+        (again.copy(), tight[:, DEPTH_TOL].copy())))
+    (again, tightened), = picked
+    np.testing.assert_array_equal(again, np.arange(len(rows)))
+    assert (tightened < 1e-4).all() and (tightened >= 1e-6).all()
     got, ref = _assert_met(rows, 1e-4, 0.01, model=model,
                            what="soft contacts with the hard stop")
     # every peak is set on the stop: above the crush force, which caps the plateau

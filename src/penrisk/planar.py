@@ -255,28 +255,16 @@ share of each pass makes the scalar loop the faster)."""
 
 def _second_pass(module, params, out, parallel):
     """The step control's second pass for a payload pressed softly onto its hard stop
-    (:mod:`penrisk.core.stop_pass`, as the vertical kernel's ``run_batch`` takes it), on
-    the scalar loop, which runs every row under step control.  Returns the parameter
-    vectors each impact's last pass ran on (``params`` itself where none took it)."""
-    bound = stop_pass.peak_error_bound(params[:, core.P_K_STOP], params[:, core.P_M2],
-                                       params[:, core.P_DEPTH_TOL], out[:, core.O_PAYLOAD_G])
-    again = stop_pass.second_pass_rows(params[:, core.P_DEPTH_TOL], params[:, core.P_PEAK_TOL],
-                                       bound, out[:, core.O_BOTTOMED], out[:, core.O_DIVERGED],
-                                       out[:, core.O_TIMED_OUT])
+    (:func:`penrisk.core.stop_pass.take_second_pass`, as the vertical kernel's
+    ``run_batch`` takes it), on the scalar loop, which runs every row under step control.
+    Returns the parameter vectors each impact's last pass ran on."""
+    again, tight = stop_pass.take_second_pass(
+        params, out, (core.P_DEPTH_TOL, core.P_PEAK_TOL, core.P_K_STOP, core.P_M2),
+        (core.O_PAYLOAD_G, core.O_BOTTOMED, core.O_DIVERGED, core.O_TIMED_OUT, core.O_NSTEPS,
+         core.O_NREJ, core.O_DT_MIN, core.O_DT_MAX, core.O_TOL_MISSED),
+        lambda tight, again, redo: _run_scalar(module, tight, redo, parallel))
     if not again.size:
         return params
-    tight = np.ascontiguousarray(params[again])
-    tight[:, core.P_DEPTH_TOL] = stop_pass.tightened_tolerance(
-        tight[:, core.P_DEPTH_TOL], tight[:, core.P_PEAK_TOL], bound[again])
-    redo = np.full((again.size, core.N_PLANAR_OUTPUTS), np.nan)
-    _run_scalar(module, tight, redo, parallel)
-    bound_after = stop_pass.peak_error_bound(tight[:, core.P_K_STOP], tight[:, core.P_M2],
-                                             tight[:, core.P_DEPTH_TOL],
-                                             redo[:, core.O_PAYLOAD_G])
-    still = (redo[:, core.O_BOTTOMED] == 1.0) & (bound_after > tight[:, core.P_PEAK_TOL])
-    stop_pass.merge_second_pass(out, again, redo, still, (core.O_NSTEPS, core.O_NREJ,
-                                                          core.O_DT_MIN, core.O_DT_MAX,
-                                                          core.O_TOL_MISSED))
     ran_on = params.copy()
     ran_on[again] = tight
     return ran_on

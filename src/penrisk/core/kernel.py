@@ -46,8 +46,7 @@ from numba import prange
 from penrisk.core.jit import PARALLEL_LOCK, fetch_add, jit, lane_inline, select
 
 from penrisk.core.forces import PULSE_BINS
-from penrisk.core.stop_pass import (merge_second_pass, peak_error_bound, second_pass_rows,
-                                    tightened_tolerance)
+from penrisk.core.stop_pass import take_second_pass
 from penrisk.core.forces import pulse_add as _pulse_add
 from penrisk.core.forces import pulse_bin as _pulse_bin
 from penrisk.core.forces import pulse_top as _pulse_top
@@ -2228,7 +2227,7 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len, thr
 
     Then the rows under step control whose payload set its peak softly on its hard stop,
     where a bound of the compression's drift does not hold the peak to its tolerance
-    (:func:`soft_stop_rows`), run once more, from their start, at a tighter tolerance.
+    (:func:`soft_stop_pass`), run once more, from their start, at a tighter tolerance.
     """
     threads = _numba.get_num_threads() if threads is None else threads
     controlled = rows[:, DEPTH_TOL] > 0.0
@@ -2242,48 +2241,26 @@ def run_batch(rows, t_max, trace_slot, traces, trace_stride, out, trace_len, thr
         if controlled.any():
             controlled_sets = run_batch_adaptive(rows, t_max, trace_slot, traces,
                                                  trace_stride, out, trace_len, threads)
-            again = soft_stop_rows(rows, out)
-            if again.size:
-                tight = tightened_rows(rows, out, again)
-                redo = np.full((again.size, out.shape[1]), np.nan)
-                run_batch_adaptive(tight, t_max, trace_slot[again], traces, trace_stride,
-                                   redo, trace_len, threads)
-                merge_reruns(tight, out, again, redo)
+            soft_stop_pass(rows, out, lambda tight, again, redo: run_batch_adaptive(
+                tight, t_max, trace_slot[again], traces, trace_stride, redo, trace_len,
+                threads))
     return fixed_sets, controlled_sets
 
 
 # ---- the payload's peak on a soft contact with its hard stop: the second pass
 # (penrisk.core.stop_pass, on this kernel's rows and outputs)
-def soft_stop_rows(rows, out):
-    """The rows under step control that take the second pass (:mod:`penrisk.core.stop_pass`):
-    bottomed payloads whose peak the compression's drift bound does not hold to
-    ``peak_rel_tol``: 1.5 % of the Mars campaign's impacts at 1e-4 m and 1 %, those whose
-    payload peak is within about 17 times the crush force (at 1e-5 m, 1.7 times)."""
-    bound = peak_error_bound(rows[:, K_STOP], rows[:, M_PL], rows[:, DEPTH_TOL],
-                             out[:, O_PAYLOAD_G])
-    return second_pass_rows(rows[:, DEPTH_TOL], rows[:, PEAK_TOL], bound, out[:, O_BOTTOMED],
-                            out[:, O_DIVERGED], out[:, O_TIMED_OUT])
+_STOP_PASS_INPUTS = (DEPTH_TOL, PEAK_TOL, K_STOP, M_PL)
+_STOP_PASS_OUTPUTS = (O_PAYLOAD_G, O_BOTTOMED, O_DIVERGED, O_TIMED_OUT, O_NSTEPS, O_NREJ,
+                      O_DT_MIN, O_DT_MAX, O_TOL_MISSED)
 
 
-def tightened_rows(rows, out, again):
-    """Copies of the rows ``again`` at the second pass's depth tolerance."""
-    tight = np.ascontiguousarray(rows[again])
-    bound = peak_error_bound(tight[:, K_STOP], tight[:, M_PL], tight[:, DEPTH_TOL],
-                             out[again, O_PAYLOAD_G])
-    tight[:, DEPTH_TOL] = tightened_tolerance(tight[:, DEPTH_TOL], tight[:, PEAK_TOL], bound)
-    return tight
-
-
-def merge_reruns(tight, out, again, redo):
-    """The second pass's outputs ``redo`` of the rows ``again`` (run as ``tight``) into
-    ``out`` (:func:`penrisk.core.stop_pass.merge_second_pass`); ``tolerance_missed`` also
-    where the bound still misses at the tightened tolerance (the second pass's peak fell to
-    less than half the first's, or the tightening met its floor)."""
-    bound = peak_error_bound(tight[:, K_STOP], tight[:, M_PL], tight[:, DEPTH_TOL],
-                             redo[:, O_PAYLOAD_G])
-    still = (redo[:, O_BOTTOMED] == 1.0) & (bound > tight[:, PEAK_TOL])
-    merge_second_pass(out, again, redo, still, (O_NSTEPS, O_NREJ, O_DT_MIN, O_DT_MAX,
-                                                O_TOL_MISSED))
+def soft_stop_pass(rows, out, rerun):
+    """The second pass (:func:`penrisk.core.stop_pass.take_second_pass`) on this kernel's
+    rows: bottomed payloads whose peak the compression's drift bound does not hold to
+    ``peak_rel_tol`` (1.5 % of the Mars campaign's impacts at 1e-4 m and 1 %, those whose
+    payload peak is within about 17 times the crush force; at 1e-5 m, 1.7 times) run
+    again by ``rerun(tight, again, redo)``.  Returns ``(again, tight)``."""
+    return take_second_pass(rows, out, _STOP_PASS_INPUTS, _STOP_PASS_OUTPUTS, rerun)
 
 
 @jit
@@ -2312,12 +2289,8 @@ def run_serial(rows, t_max, out):
         run_serial_fixed(rows, t_max, out)
     if controlled.any():
         run_serial_adaptive(rows, t_max, out)
-        again = soft_stop_rows(rows, out)
-        if again.size:
-            tight = tightened_rows(rows, out, again)
-            redo = np.full((again.size, out.shape[1]), np.nan)
-            run_serial_adaptive(tight, t_max, redo)
-            merge_reruns(tight, out, again, redo)
+        soft_stop_pass(rows, out,
+                       lambda tight, again, redo: run_serial_adaptive(tight, t_max, redo))
 
 
 EFFECT_GRID_Z = 12

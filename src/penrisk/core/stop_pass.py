@@ -69,6 +69,36 @@ def tightened_tolerance(depth_tol_m, peak_rel_tol, bound):
     return depth_tol_m * np.clip(factor, STOP_RERUN_FLOOR, 1.0)
 
 
+def take_second_pass(inputs, out, in_cols, out_cols, rerun):
+    """The second pass over a batch whose first pass left its outputs in ``out``.
+
+    ``inputs``: the batch's input rows (a kernel's rows, planar parameter vectors), with
+    ``in_cols = (depth_tol, peak_tol, k_stop, payload_mass)`` their columns; ``out_cols =
+    (payload_peak_g, bottomed, diverged, timed_out, n_steps, n_rejected, dt_min, dt_max,
+    tolerance_missed)`` the columns of ``out``.  ``rerun(tight, again, redo)`` runs the
+    rows ``tight`` (copies of ``inputs[again]`` at the tightened depth tolerance) into
+    ``redo``.  Returns ``(again, tight)``; ``out`` holds the merged results."""
+    depth_tol, peak_tol, k_stop, mass = in_cols
+    peak, bottomed, diverged, timed_out = out_cols[:4]
+    bound = peak_error_bound(inputs[:, k_stop], inputs[:, mass], inputs[:, depth_tol],
+                             out[:, peak])
+    again = second_pass_rows(inputs[:, depth_tol], inputs[:, peak_tol], bound,
+                             out[:, bottomed], out[:, diverged], out[:, timed_out])
+    tight = np.ascontiguousarray(inputs[again])
+    if not again.size:
+        return again, tight
+    tight[:, depth_tol] = tightened_tolerance(tight[:, depth_tol], tight[:, peak_tol],
+                                              bound[again])
+    redo = np.full((again.size, out.shape[1]), np.nan)
+    rerun(tight, again, redo)
+    # the bound on the second pass's own peak, at its own tolerance
+    bound_after = peak_error_bound(tight[:, k_stop], tight[:, mass], tight[:, depth_tol],
+                                   redo[:, peak])
+    still = (redo[:, bottomed] == 1.0) & (bound_after > tight[:, peak_tol])
+    merge_second_pass(out, again, redo, still, out_cols[4:])
+    return again, tight
+
+
 def merge_second_pass(out, again, redo, still_missed, cols):
     """Put the second pass's outputs ``redo`` of the impacts ``again`` into ``out``.
 
