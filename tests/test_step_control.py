@@ -258,7 +258,18 @@ def test_payloads_meeting_the_hard_stop_softly_meet_the_peak_tolerance():
     rel = np.abs(planar["payload_peak_g"] / planar_ref["payload_peak_g"] - 1.0)
     assert rel.max() <= 0.01, rel
     assert not planar["tolerance_missed"].any()
-    assert (planar["n_steps"] > 2 * planar["n_rejected"]).all()
+    # the three the planar first pass leaves bottomed softly took the second pass, and
+    # 160911 (not bottomed on it) only the first: the planar loop run raw, one pass
+    from penrisk.core.planar import N_PLANAR_OUTPUTS
+    from penrisk.core.planar import O_NSTEPS as P_O_NSTEPS
+    from penrisk.core.planar import O_PAYLOAD_G as P_O_PAYLOAD_G
+
+    one_pass = np.zeros((len(params), N_PLANAR_OUTPUTS))
+    penrisk.BASELINE.planar.integrate_batch(params, one_pass, 1)
+    assert planar["n_steps"][0] == one_pass[0, P_O_NSTEPS]
+    assert (planar["n_steps"][1:] > one_pass[1:, P_O_NSTEPS]).all()
+    one_rel = np.abs(one_pass[1:, P_O_PAYLOAD_G] / planar_ref["payload_peak_g"][1:] - 1.0)
+    assert (one_rel > rel[1:]).all()
 
 
 def test_the_second_pass_flags_what_it_cannot_mend():

@@ -262,8 +262,8 @@ def fetch_add(typingctx, counter, increment):
 
     The threads of :func:`penrisk.core.kernel.run_batch_adaptive` (and of
     ``run_batch_fixed``, and of the planar batches ``planar.integrate_batch`` and
-    ``planar_lanes.run_lanes_batch``) take their impacts from one shared position this way: numba's
-    ``prange`` deals its iterations out before the loop starts
+    ``planar_lanes.run_lanes_batch``) take their impacts from one shared position this
+    way: numba's ``prange`` deals its iterations out before the loop starts
     (``numba.set_parallel_chunksize`` does not change that under the OpenMP layer), so a
     thread slowed by costly impacts, or by another process, held the others waiting at
     the end of every batch."""

@@ -1341,8 +1341,9 @@ def integrate_batch(params, out, threads):
     """:func:`integrate` for every row of ``params`` (one parameter vector per impact) into
     the rows of ``out``, on ``threads`` threads (``numba.get_num_threads()`` at the call:
     an argument, not a constant that the disk cache would keep from the compile; see the
-    vertical kernel's ``run_batch``), each taking the next row as it ends its last.  Each row depends on its own inputs only, so a
-    batch is bit-reproducible whatever the threads or chunks."""
+    vertical kernel's ``run_batch``), each taking the next row as it ends its last.  Each
+    row depends on its own inputs only, so a batch is bit-reproducible whatever the
+    threads or chunks."""
     empty = np.zeros((0, N_PLANAR_TRACE))
     # Costliest first (a rock that rides on the nose: its bottomed payload rattles for
     # thousands of steps), each thread taking the next impact from one shared position as
